@@ -1,0 +1,1 @@
+"""One module per ``kickcap`` subcommand; each defines ``register(subparsers)``."""
