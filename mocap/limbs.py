@@ -1,0 +1,219 @@
+"""Elbows and knees: the circle of possible joints (eqs. 4 and 5) and the searches on it.
+
+With the root (shoulder or hip) R, the tip (hand tip or toe tip) H and the two segment
+lengths l1 (root to joint) and l2 (joint to tip) known, the joint lies on a circle
+around the axis A = H - R. Candidates on that circle are projected into every
+silhouette; the paper keeps the arc whose candidates fall inside every silhouette and
+takes its midpoint. Analytic inverse kinematics (a fixed bending direction) is kept
+as the baseline.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LimbCircle:
+    """The circle of possible joint positions.
+
+    Attributes:
+        center: (3,) float64 metres world, T_C.
+        radius: metres, r (0 when the limb is straight).
+        u, v: (3,) float64 unit vectors spanning the circle's plane (the paper's local
+            Y and Z axes; v is world Z projected onto the plane).
+        axis: (3,) float64 unit vector along A (local X).
+    """
+
+    center: np.ndarray
+    radius: float
+    u: np.ndarray
+    v: np.ndarray
+    axis: np.ndarray
+
+    def points(self, angles: np.ndarray) -> np.ndarray:
+        """(K,) angles in radians (0 = +v, i.e. up) -> (K, 3) world points."""
+        a = np.asarray(angles, dtype=np.float64)[:, None]
+        return self.center + self.radius * (np.cos(a) * self.v + np.sin(a) * self.u)
+
+    def angle_of(self, point: np.ndarray) -> float:
+        d = np.asarray(point) - self.center
+        return float(np.arctan2(d @ self.u, d @ self.v))
+
+
+def circle_radius(a: float, l1: float, l2: float) -> float:
+    """The paper's eq. 4: radius of the joint circle for |A| = a, in metres.
+
+    ``r = sqrt(4 a^2 (l1^2 + l2^2) + 4 l1^2 l2^2 - (l1^2 + l2^2 + a^2)^2) / (2 a)``;
+    0 where the limb cannot reach (a >= l1 + l2) or folds past itself.
+    """
+    if a <= 0:
+        return float(min(l1, l2))
+    q = 4 * a * a * (l1 * l1 + l2 * l2) + 4 * l1 * l1 * l2 * l2 - (l1 * l1 + l2 * l2 + a * a) ** 2
+    return float(np.sqrt(max(q, 0.0)) / (2 * a))
+
+
+def limb_circle(root: np.ndarray, tip: np.ndarray, l1: float, l2: float) -> LimbCircle:
+    """The joint circle for a root, a tip and the segment lengths (eqs. 4 and 5).
+
+    ``T_C = root + A t``. The paper writes ``t = sqrt((l1^2 - r^2) / |A|^2)``, which
+    loses the sign when the joint angle at the root is obtuse (l2^2 > l1^2 + |A|^2);
+    the signed form ``t = (|A|^2 + l1^2 - l2^2) / (2 |A|^2)`` is used, equal otherwise.
+    A tip farther than l1 + l2 gives the straight limb (r = 0) pointing at it.
+    """
+    root = np.asarray(root, dtype=np.float64)
+    A = np.asarray(tip, dtype=np.float64) - root
+    a = float(np.linalg.norm(A))
+    axis = A / a if a > 1e-9 else np.array([0.0, 0.0, -1.0])
+    if a >= l1 + l2:
+        center, r = root + axis * l1, 0.0
+    else:
+        a_eff = max(a, abs(l1 - l2) + 1e-6)
+        r = circle_radius(a_eff, l1, l2)
+        t = (a_eff * a_eff + l1 * l1 - l2 * l2) / (2 * a_eff * a_eff)
+        center = root + axis * a_eff * t
+    z = np.array([0.0, 0.0, 1.0])
+    v = z - (z @ axis) * axis
+    if np.linalg.norm(v) < 1e-6:  # limb vertical: use world X instead
+        x = np.array([1.0, 0.0, 0.0])
+        v = x - (x @ axis) * axis
+    v /= np.linalg.norm(v)
+    u = np.cross(v, axis)
+    return LimbCircle(center=center, radius=r, u=u, v=v, axis=axis)
+
+
+def ik_joint(circle: LimbCircle, pole: np.ndarray) -> np.ndarray:
+    """Analytic IK: the circle point nearest the pole direction (the bending preference).
+
+    Args:
+        pole: (3,) float64, world direction the joint bends towards.
+    Returns:
+        (3,) float64 joint position, metres world.
+    """
+    p = np.asarray(pole, dtype=np.float64)
+    d = p - (p @ circle.axis) * circle.axis
+    if np.linalg.norm(d) < 1e-9:
+        d = circle.v
+    return circle.center + circle.radius * d / np.linalg.norm(d)
+
+
+class SilhouetteSet:
+    """The silhouettes a frame's joint candidates are tested against.
+
+    Args:
+        cameras: the rig's cameras that have a silhouette this frame.
+        masks: their (H, W) uint8 masks, same order.
+        step: masks are examined at every ``step``-th pixel (speed).
+    """
+
+    def __init__(self, cameras: Sequence, masks: Sequence[np.ndarray], step: int = 2) -> None:
+        self.cameras = list(cameras)
+        self.masks = [(m[::step, ::step] > 0) for m in masks]
+        self.step = step
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """(K, 3) world points -> (C, K) bool, True where inside that silhouette.
+
+        A point that projects outside an image counts as inside (no evidence against).
+        """
+        out = np.ones((len(self.cameras), len(points)), bool)
+        for i, (cam, m) in enumerate(zip(self.cameras, self.masks, strict=True)):
+            px = cam.project(points) / self.step
+            h, w = m.shape
+            with np.errstate(invalid="ignore"):
+                xi = np.round(px[:, 0]).astype(np.int64, copy=False)
+                yi = np.round(px[:, 1]).astype(np.int64, copy=False)
+            ok = np.isfinite(px[:, 0]) & (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+            out[i, ok] = m[yi[ok], xi[ok]]
+        return out
+
+
+def _arc_midpoint(angles: np.ndarray, good: np.ndarray, around: float) -> float | None:
+    """Midpoint angle of the run of consecutive ``good`` candidates nearest ``around``."""
+    if not good.any():
+        return None
+    runs, start = [], None
+    for i, g in enumerate(good):
+        if g and start is None:
+            start = i
+        if not g and start is not None:
+            runs.append((start, i - 1))
+            start = None
+    if start is not None:
+        runs.append((start, len(good) - 1))
+
+    def dist(run):
+        lo, hi = angles[run[0]], angles[run[1]]
+        return 0.0 if lo <= around <= hi else min(abs(lo - around), abs(hi - around))
+
+    lo, hi = min(runs, key=dist)
+    return 0.5 * (angles[lo] + angles[hi])
+
+
+def search_arc_paper(
+    circle: LimbCircle,
+    previous: np.ndarray,
+    silhouettes: SilhouetteSet,
+    half_range: float = np.radians(90),
+    step: float = np.radians(5),
+) -> tuple[np.ndarray, bool]:
+    """The paper's search: candidates on the arc around the previous joint; keep those
+    inside *every* silhouette (arc ab); the joint is that arc's midpoint.
+
+    Returns:
+        joint (3,) float64 metres world, and whether a consistent arc was found (if
+        not, the previous joint's angle is kept).
+    """
+    if circle.radius < 1e-4:
+        return circle.center.copy(), True
+    a0 = circle.angle_of(previous)
+    angles = a0 + np.arange(-half_range, half_range + 1e-9, step)
+    good = silhouettes.inside(circle.points(angles)).all(axis=0)
+    mid = _arc_midpoint(angles, good, a0)
+    if mid is None:
+        return circle.points(np.array([a0]))[0], False
+    return circle.points(np.array([mid]))[0], True
+
+
+def search_bone_lines(
+    circle: LimbCircle,
+    root: np.ndarray,
+    tip: np.ndarray,
+    previous: np.ndarray | None,
+    silhouettes: SilhouetteSet,
+    step: float = np.radians(7.5),
+    samples: int = 6,
+    smoothness: float = 0.15,
+) -> tuple[np.ndarray, float]:
+    """The paper's future work: score each candidate over the whole circle by how much
+    of its two bone lines (root-joint, joint-tip) lies inside the silhouettes, with a
+    small preference for staying near the previous joint.
+
+    Returns:
+        joint (3,) float64 metres world and its score in [0, 1] (share of bone samples
+        inside all silhouettes).
+    """
+    if circle.radius < 1e-4:
+        return circle.center.copy(), 1.0
+    angles = np.arange(-np.pi, np.pi, step)
+    joints = circle.points(angles)  # (K, 3)
+    s = (np.arange(samples) + 0.5) / samples
+    upper = root + s[None, :, None] * (joints[:, None, :] - root)
+    lower = joints[:, None, :] + s[None, :, None] * (tip - joints[:, None, :])
+    pts = np.concatenate([joints[:, None, :], upper, lower], axis=1)  # (K, S, 3)
+    k, m = pts.shape[:2]
+    inside = silhouettes.inside(pts.reshape(-1, 3)).all(axis=0).reshape(k, m)
+    score = inside.mean(axis=1)
+    score = np.convolve(np.concatenate([score[-1:], score, score[:1]]), [0.25, 0.5, 0.25], "valid")
+    total = score.copy()
+    if previous is not None and np.all(np.isfinite(previous)):
+        a0 = circle.angle_of(previous)
+        d = np.abs((angles - a0 + np.pi) % (2 * np.pi) - np.pi)
+        total = score - smoothness * d / np.pi
+    best = np.flatnonzero(total >= total.max() - 1e-9)
+    # midpoint of the best plateau (circular): take the median angle of the best
+    j = best[len(best) // 2]
+    return joints[j], float(score[j])

@@ -1,0 +1,204 @@
+"""Background subtraction: the person region in one camera image.
+
+The background model is the empty scene (the paper captures it before the person
+steps in), or, with no plate, the per-pixel median of the first frames. A pixel is
+foreground when its colour departs from the background's *chromaticity* or its
+brightness leaves the band a shadow or a gain change can explain (Horprasert et al.,
+"A statistical approach for real-time robust background subtraction and shadow
+detection", 1999): a shadow darkens a surface but keeps its colour.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SilhouetteParams:
+    """Thresholds of :func:`silhouette` (defaults tuned for 8-bit video with sensor noise).
+
+    Attributes:
+        chroma: colour distortion (grey levels, after removing brightness) above which
+            a pixel is foreground.
+        dark: brightness ratio below which a pixel is foreground even with the
+            background's colour (darker than any shadow).
+        bright: brightness ratio above which a pixel is foreground.
+        min_area: fraction of the image a person region must cover at least.
+        open_px, close_px: sizes of the clean-up opening and closing kernels.
+    """
+
+    chroma: float = 18.0
+    dark: float = 0.45
+    bright: float = 1.25
+    min_area: float = 0.002
+    open_px: int = 3
+    close_px: int = 7
+
+
+@dataclass(frozen=True)
+class Background:
+    """A background model of one camera.
+
+    Attributes:
+        image: (H, W, 3) float32 BGR, grey levels.
+        inv_norm2: (H, W) float32, ``1 / |B|^2`` per pixel (precomputed).
+    """
+
+    image: np.ndarray
+    inv_norm2: np.ndarray
+
+    @classmethod
+    def from_plate(cls, plate: np.ndarray) -> Background:
+        """From one image of the empty scene, (H, W, 3) uint8 BGR."""
+        b = np.asarray(plate).astype(np.float32) + 1.0  # +1: never divide by zero
+        n2 = cv2.transform(b * b, np.ones((1, 3), np.float32))
+        return cls(image=b, inv_norm2=1.0 / n2)
+
+    @classmethod
+    def learn(cls, frames: Sequence[np.ndarray]) -> Background:
+        """From frames in which the person moves: the per-pixel median.
+
+        Pixels the person covers in fewer than half the frames come out as background.
+        """
+        if len(frames) == 0:
+            raise ValueError("Background.learn: no frames to learn the background from")
+        return cls.from_plate(np.median(np.stack(frames), axis=0).astype(np.uint8))
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.image.shape[1], self.image.shape[0]
+
+
+def foreground(image: np.ndarray, bg: Background, params: SilhouetteParams) -> np.ndarray:
+    """Raw per-pixel foreground test, no clean-up.
+
+    Args:
+        image: (H, W, 3) uint8 BGR.
+    Returns:
+        (H, W) uint8 mask, 0 or 255.
+    """
+    img = image.astype(np.float32) + 1.0
+    ones = np.ones((1, 3), np.float32)
+    dot = cv2.transform(img * bg.image, ones)  # I . B
+    ii = cv2.transform(img * img, ones)  # |I|^2
+    alpha = dot * bg.inv_norm2  # brightness ratio
+    chroma2 = ii - dot * alpha  # |I - alpha B|^2
+    fg = (chroma2 > params.chroma**2) | (alpha < params.dark) | (alpha > params.bright)
+    return fg.view(np.uint8) * np.uint8(255)
+
+
+def silhouette(
+    image: np.ndarray,
+    bg: Background,
+    params: SilhouetteParams | None = None,
+    roi: tuple[int, int, int, int] | None = None,
+) -> np.ndarray:
+    """The person region: foreground test, clean-up, largest connected component.
+
+    Args:
+        image: (H, W, 3) uint8 BGR, same size as the background.
+        roi: optional ``(x0, y0, x1, y1)`` pixel box to examine; outside it the mask is
+            0. :class:`SilhouetteTracker` picks it from the previous frame.
+    Returns:
+        (H, W) uint8 mask, 255 inside the person; all zero when no region is large
+        enough to be a person.
+    """
+    params = params or SilhouetteParams()
+    if image.shape[:2] != bg.image.shape[:2]:
+        raise ValueError(
+            f"silhouette: image of size {image.shape[1]}x{image.shape[0]} does not match "
+            f"the background of size {bg.size[0]}x{bg.size[1]}"
+        )
+    h, w = image.shape[:2]
+    x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
+    sub_bg = Background(bg.image[y0:y1, x0:x1], bg.inv_norm2[y0:y1, x0:x1])
+    fg = foreground(image[y0:y1, x0:x1], sub_bg, params)
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(params.open_px))
+    fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _kernel(params.close_px))
+    out = np.zeros((h, w), np.uint8)
+    out[y0:y1, x0:x1] = largest_component(fg, params.min_area * h * w / fg.size)
+    return out
+
+
+def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    """``(x0, y0, x1, y1)`` of the nonzero pixels (x1, y1 exclusive), None if empty."""
+    pts = cv2.findNonZero(mask)
+    if pts is None:
+        return None
+    x, y, bw, bh = cv2.boundingRect(pts)
+    return x, y, x + bw, y + bh
+
+
+class SilhouetteTracker:
+    """Silhouettes of one camera over time, examining only a box around the last one.
+
+    The box is the previous region's bounding box grown by ``margin`` of its size (and
+    at least ``min_margin`` pixels); when the new region touches the box's edge, or
+    nothing is found, the whole image is examined again. The result is the same as
+    :func:`silhouette` on the whole image, several times faster.
+    """
+
+    def __init__(
+        self, bg: Background, params: SilhouetteParams | None = None,
+        margin: float = 0.3, min_margin: int = 24,
+    ) -> None:
+        self.bg = bg
+        self.params = params or SilhouetteParams()
+        self.margin = margin
+        self.min_margin = min_margin
+        self.roi: tuple[int, int, int, int] | None = None
+
+    def __call__(self, image: np.ndarray) -> np.ndarray:
+        mask = None
+        if self.roi is not None:
+            mask = silhouette(image, self.bg, self.params, self.roi)
+            box = bounding_box(mask)
+            if box is None or _touches(box, self.roi, image.shape):
+                mask = None
+        if mask is None:
+            mask = silhouette(image, self.bg, self.params)
+        box = bounding_box(mask)
+        self.roi = None if box is None else _grow(box, self.margin, self.min_margin, image.shape)
+        return mask
+
+
+def _grow(box, margin, min_margin, shape):
+    x0, y0, x1, y1 = box
+    mx = max(min_margin, int(margin * (x1 - x0)))
+    my = max(min_margin, int(margin * (y1 - y0)))
+    h, w = shape[:2]
+    return max(0, x0 - mx), max(0, y0 - my), min(w, x1 + mx), min(h, y1 + my)
+
+
+def _touches(box, roi, shape) -> bool:
+    h, w = shape[:2]
+    return (
+        (box[0] <= roi[0] and roi[0] > 0)
+        or (box[1] <= roi[1] and roi[1] > 0)
+        or (box[2] >= roi[2] and roi[2] < w)
+        or (box[3] >= roi[3] and roi[3] < h)
+    )
+
+
+def largest_component(mask: np.ndarray, min_area: float = 0.0) -> np.ndarray:
+    """Keep the largest 8-connected region of ``mask`` (H, W) uint8.
+
+    Returns an all-zero mask when that region covers less than ``min_area`` of the image.
+    """
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    out = np.zeros_like(mask)
+    if n <= 1:
+        return out
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    if stats[k, cv2.CC_STAT_AREA] < min_area * mask.size:
+        return out
+    out[labels == k] = 255
+    return out
+
+
+def _kernel(size: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))

@@ -1,0 +1,101 @@
+"""Pure functions of the per-camera analysis on small synthetic masks."""
+
+import cv2
+import numpy as np
+import pytest
+
+from mocap.contour import k_cosine, local_maxima, lv, trace_contour
+from mocap.silhouette import Background, SilhouetteTracker, silhouette
+from mocap.top import principal_axis, remove_arms
+from mocap.views import ContourParams, curvature_maxima, lv_maxima
+
+
+def star_mask(tips=5, r_out=150, r_in=55, size=400, rot=0.0):
+    ang = np.linspace(0, 2 * np.pi, 2 * tips, endpoint=False) + rot - np.pi / 2
+    rad = np.where(np.arange(2 * tips) % 2 == 0, r_out, r_in)
+    c = size / 2
+    poly = np.stack([c + rad * np.cos(ang), c + rad * np.sin(ang)], axis=1)
+    m = np.zeros((size, size), np.uint8)
+    cv2.fillPoly(m, [np.round(poly).astype(np.int32)], 255)
+    return m, poly[::2]
+
+
+def test_contour_is_clockwise_from_the_point_above_the_centroid():
+    m = np.zeros((100, 100), np.uint8)
+    cv2.rectangle(m, (20, 30), (70, 80), 255, -1)
+    c = trace_contour(m)
+    np.testing.assert_allclose(c.centroid, [45, 55], atol=0.5)
+    np.testing.assert_allclose(c.start, [45, 30], atol=1)
+    # clockwise as displayed (y down): from the top edge we first move right (+x)
+    assert c.points[5, 0] > c.points[0, 0]
+    assert trace_contour(np.zeros((10, 10), np.uint8)) is None
+
+
+def test_lv_maxima_find_the_star_tips():
+    m, tips = star_mask(rot=0.2)
+    c = trace_contour(m)
+    idx = lv_maxima(c, ContourParams())
+    found = c.points[idx]
+    assert len(found) == 5
+    for tip in tips:
+        assert np.min(np.linalg.norm(found - tip, axis=1)) < 4.0
+
+
+def test_lv_is_eq1():
+    p = np.array([[3.0, 4.0]])
+    assert lv(p, np.zeros(2), np.array([3.0, 0.0]))[0] == pytest.approx(25 + 16)
+
+
+def test_local_maxima_circular():
+    v = np.array([5, 1, 0, 1, 2, 1, 0, 1, 4.0])
+    assert list(local_maxima(v, 2)) == [0, 4]
+    assert list(local_maxima(v, 2, prominence=3)) == [0]
+
+
+def test_k_cosine_tip():
+    m, tips = star_mask(tips=3, r_out=150, r_in=40)
+    c = trace_contour(m)
+    idx = curvature_maxima(c, ContourParams(), min_cos=0.3)
+    assert len(idx) == 3
+    assert np.max(k_cosine(c.points, 10)) > 0.5
+
+
+@pytest.mark.parametrize("deg", [0, 20, 45, 70, 90, 120, 160])
+def test_principal_axis_of_rotated_ellipse(deg):
+    m = np.zeros((300, 300), np.uint8)
+    cv2.ellipse(m, (150, 140), (100, 40), deg, 0, 360, 255, -1)
+    g, axis, elong = principal_axis(m)
+    np.testing.assert_allclose(g, [150, 140], atol=0.5)
+    want = np.array([np.cos(np.radians(deg)), np.sin(np.radians(deg))])
+    assert abs(axis @ want) > np.cos(np.radians(1.0))
+    assert elong == pytest.approx(2.5, rel=0.05)
+
+
+def test_opening_removes_arms_keeps_trunk():
+    m = np.zeros((300, 300), np.uint8)
+    cv2.ellipse(m, (150, 150), (60, 30), 0, 0, 360, 255, -1)  # shoulders, top view
+    cv2.line(m, (150, 150), (150, 280), 255, 9)  # an arm stretched forward
+    g, axis, _ = principal_axis(m)
+    core = remove_arms(m)
+    g2, axis2, _ = principal_axis(core)
+    assert core[270, 150] == 0 and core[150, 150] == 255
+    assert abs(axis2[0]) > 0.999  # shoulder line horizontal again
+    assert abs(g2[1] - 150) < abs(g[1] - 150)
+
+
+def test_silhouette_ignores_shadow_and_noise():
+    rng = np.random.default_rng(0)
+    plate = np.full((240, 320, 3), (90, 140, 170), np.uint8)
+    img = plate.astype(np.float64)
+    img[150:200, 40:300] *= 0.6  # a shadow: darker, same colour
+    cv2.rectangle(img, (140, 40), (180, 200), (40, 60, 200), -1)  # the person
+    img = np.clip(img + rng.normal(0, 2.5, img.shape), 0, 255).astype(np.uint8)
+    bg = Background.from_plate(plate)
+    m = silhouette(img, bg)
+    assert m[120, 160] == 255 and m[175, 60] == 0 and m[175, 280] == 0
+    assert abs(int(m.sum() / 255) - 41 * 161) < 200
+    tracker = SilhouetteTracker(bg)
+    first, second = tracker(img), tracker(img)  # the second examines only a box
+    assert tracker.roi is not None and np.array_equal(first, second)
+    empty = silhouette(plate, bg)
+    assert empty.max() == 0
