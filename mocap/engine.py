@@ -24,6 +24,7 @@ import numpy as np
 from mocap import fusion, limbs
 from mocap.body import Body
 from mocap.contour import region_centroid
+from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
 from mocap.rig import Rig
@@ -31,12 +32,6 @@ from mocap.silhouette import Background, SilhouetteParams
 from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewAnalyzer, ViewRecord
 
 LIMB_METHODS = ("paper", "bones", "ik")
-LIMBS = (  # joint, root, tip, l1 field, l2 field
-    ("l_elbow", "l_shoulder", "l_hand", "upper_arm", "forearm"),
-    ("r_elbow", "r_shoulder", "r_hand", "upper_arm", "forearm"),
-    ("l_knee", "l_hip", "l_foot", "thigh", "shank"),
-    ("r_knee", "r_hip", "r_foot", "thigh", "shank"),
-)
 
 
 @dataclass(frozen=True)
@@ -368,16 +363,12 @@ class Engine:
                 masks.append(rec.mask)
         sils = limbs.SilhouetteSet(cams, masks)
         prev = self.previous if self.previous is not None else template
-        facing, left = fusion.body_frame(self.facing)
-        for k, (joint, root, tip, f1, f2) in enumerate(LIMBS):
+        for k, (joint, root, tip, f1, f2) in enumerate(LIMB_CHAINS):
             r, h = pos[JI[root]], pos[JI[tip]]
             if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
                 continue
             circle = limbs.limb_circle(r, h, getattr(body, f1), getattr(body, f2))
-            is_arm = "elbow" in joint
-            side = 1.0 if joint.startswith("l_") else -1.0
-            pole = (-fusion.UP - 0.5 * facing + 0.3 * side * left) if is_arm else facing
-            ik = limbs.ik_joint(circle, pole)
+            ik = limbs.ik_joint(circle, ik_pole(joint, self.facing))
             diag.ik[k] = ik
             method = self.params.limb_method
             p_prev = prev[JI[joint]] if prev is not None else None

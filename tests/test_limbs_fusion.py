@@ -24,7 +24,8 @@ def test_circle_points_have_the_segment_lengths(seed):
     root = rng.normal(size=3)
     l1, l2 = 0.3, 0.45
     d = rng.normal(size=3)
-    tip = root + d / np.linalg.norm(d) * rng.uniform(0.16, 0.74)  # reachable: |l1 - l2| < a < l1 + l2
+    # reachable: |l1 - l2| < a < l1 + l2
+    tip = root + d / np.linalg.norm(d) * rng.uniform(0.16, 0.74)
     c = limb_circle(root, tip, l1, l2)
     pts = c.points(np.linspace(-np.pi, np.pi, 17))
     np.testing.assert_allclose(np.linalg.norm(pts - root, axis=1), l1, atol=1e-9)

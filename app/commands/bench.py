@@ -1,0 +1,110 @@
+"""``kickcap bench [--json]``: engine speed on six VGA views, next to the floor.
+
+Frames come from the virtual studio (or ``--take``), rendered once before timing. Each
+frame set goes through the whole engine; per-stage times come from the engine's own
+diagnostics. The floor is the cost of merely reading the six frames: one
+``cv2.absdiff`` of each view against its background, timed in the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from mocap.body import Body
+from mocap.engine import LIMB_METHODS, Engine, EngineParams
+from mocap.rig import Rig
+
+STAGES = ("silhouette", "contour", "features", "top", "fusion", "limbs")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="time the engine per stage against the absdiff floor")
+    p.add_argument("--rig", default="configs/studio.yaml")
+    p.add_argument("--take", help="use this take's frames instead of the studio")
+    p.add_argument("--motion", default="kick", help="studio program (default: %(default)s)")
+    p.add_argument("--frames", type=int, default=30, help="distinct frame sets (default 30)")
+    p.add_argument("--repeat", type=int, default=3, help="passes over them (default 3)")
+    p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def _studio_frames(rig, body, motion, n):
+    from app.studio import Studio
+
+    studio = Studio(rig, body, program=motion, seed=0)
+    backgrounds = studio.backgrounds()
+    frames = [studio.next_frames() for _ in range(n)]
+    return backgrounds, frames
+
+
+def _take_frames(path, n):
+    from app.take import Take
+    from app.tracking import learn_backgrounds
+
+    take = Take.open(path)
+    frames = []
+    for f in take.frames():
+        frames.append(f)
+        if len(frames) >= n:
+            break
+    bgs = take.backgrounds if take.backgrounds is not None else learn_backgrounds(take)
+    return take.rig, bgs, frames
+
+
+def measure(rig, body, backgrounds, frames, repeat, limbs) -> dict:
+    import cv2
+
+    engine_ms, floor_ms = [], []
+    stages = {s: [] for s in STAGES}
+    for _ in range(repeat):
+        engine = Engine(rig, body, backgrounds, EngineParams(limb_method=limbs))
+        for f in frames:
+            t0 = time.perf_counter()
+            for name, img in f.items():
+                cv2.absdiff(img, backgrounds[name])
+            t1 = time.perf_counter()
+            engine.process(f)
+            t2 = time.perf_counter()
+            floor_ms.append(1000 * (t1 - t0))
+            engine_ms.append(1000 * (t2 - t1))
+            for s in STAGES:
+                stages[s].append(1000 * engine.diagnostics.timings.get(s, 0.0))
+    med = float(np.median(engine_ms))
+    return {
+        "views": len(rig),
+        "size": list(rig.cameras[0].size),
+        "frames": len(engine_ms),
+        "engine_ms": med,
+        "engine_p95_ms": float(np.percentile(engine_ms, 95)),
+        "engine_fps": 1000.0 / med,
+        "floor_ms": float(np.median(floor_ms)),
+        "ratio_to_floor": med / max(float(np.median(floor_ms)), 1e-9),
+        "stages_ms": {s: float(np.median(v)) for s, v in stages.items()},
+        "limbs": limbs,
+    }
+
+
+def run(args) -> int:
+    body = Body.default()
+    if args.take:
+        rig, backgrounds, frames = _take_frames(args.take, args.frames)
+    else:
+        rig = Rig.load(args.rig)
+        backgrounds, frames = _studio_frames(rig, body, args.motion, args.frames)
+    result = measure(rig, body, backgrounds, frames, args.repeat, args.limbs)
+    if args.json:
+        print(json.dumps(result, indent=1))
+        return 0
+    w, h = result["size"]
+    print(f"engine on {result['views']} views of {w}x{h}, {result['frames']} frame sets:")
+    print(f"  engine   {result['engine_ms']:7.2f} ms median ({result['engine_fps']:.0f} fps), "
+          f"p95 {result['engine_p95_ms']:.2f} ms")
+    print(f"  floor    {result['floor_ms']:7.2f} ms (cv2.absdiff of each view)  "
+          f"ratio {result['ratio_to_floor']:.1f}x")
+    for s, v in result["stages_ms"].items():
+        print(f"  {s:10s} {v:6.2f} ms")
+    return 0

@@ -1,0 +1,88 @@
+"""``kickcap eval TAKE_DIR [--poses poses.jsonl] [--json]``: accuracy against truth.jsonl."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from app.tracking import choose_body, engine_for, run_take
+from mocap.engine import LIMB_METHODS, EngineParams
+from mocap.metrics import LIMB_CHAINS, ik_limbs, landmark_errors, summarize
+from mocap.pose import JOINTS, Recording
+from mocap.pose import J as JI
+
+
+def register(sub) -> None:
+    p = sub.add_parser("eval", help="compare estimated poses with a take's truth.jsonl")
+    p.add_argument("take", help="take directory with truth.jsonl")
+    p.add_argument("--poses", help="a recording to evaluate (default: run the engine now)")
+    p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
+    p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
+    p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False) -> dict:
+    """Errors of a recording (or of the engine run now) against the take's truth."""
+    truth = take.truth
+    if truth is None:
+        raise ValueError(f"{take.path}: no truth.jsonl to evaluate against")
+    if poses is None:
+        engine = engine_for(take, body, EngineParams(limb_method=limbs))
+        est, lost = [], 0
+        for _, pose, diag in run_take(take, engine, progress=progress, limit=frames):
+            est.append(pose.positions)
+            lost += diag.lost
+        est = np.stack(est)
+    else:
+        est, lost = poses.positions[:frames], None
+    gt = truth.positions[: len(est)]
+    est = est[: len(gt)]
+    err = landmark_errors(est, gt)
+    ik = np.stack([ik_limbs(p, body) for p in est])
+    ik_err = 1000 * np.linalg.norm(ik - gt[:, [JI[c[0]] for c in LIMB_CHAINS]], axis=2)
+    result = {
+        "take": str(take.path),
+        "frames": int(len(est)),
+        "lost_frames": lost,
+        "limbs": limbs if poses is None else (poses.header.get("limbs") or "recording"),
+        "landmarks": summarize(err),
+        "limbs_vs_ik": {
+            c[0]: {
+                "silhouette_median_mm": _med(err[:, JI[c[0]]]),
+                "ik_median_mm": _med(ik_err[:, k]),
+            }
+            for k, c in enumerate(LIMB_CHAINS)
+        },
+    }
+    return result
+
+
+def _med(e):
+    e = e[np.isfinite(e)]
+    return float(np.median(e)) if len(e) else float("nan")
+
+
+def run(args) -> int:
+    from app.take import Take
+
+    take = Take.open(args.take)
+    body = choose_body(take, args.body)
+    poses = Recording.load(args.poses) if args.poses else None
+    result = evaluate(take, body, poses, args.limbs, args.frames, progress=not args.json)
+    if args.json:
+        print(json.dumps(result, indent=1))
+        return 0
+    print(f"{args.take}: {result['frames']} frames, limbs: {result['limbs']}")
+    print(f"{'landmark':12s} {'mean':>7s} {'median':>7s} {'p95':>7s} {'<50mm':>6s} "
+          f"{'<100mm':>6s} {'estim.':>6s}")
+    for name in JOINTS:
+        s = result["landmarks"][name]
+        print(f"{name:12s} {s['mean_mm']:7.1f} {s['median_mm']:7.1f} {s['p95_mm']:7.1f} "
+              f"{s['under_50']:6.1%} {s['under_100']:6.1%} {s['estimated']:6.1%}")
+    print("elbows and knees, median mm: silhouette method vs analytic IK (the paper's fig. 10)")
+    for name, s in result["limbs_vs_ik"].items():
+        print(f"  {name:10s} {s['silhouette_median_mm']:7.1f} vs {s['ik_median_mm']:7.1f}")
+    return 0

@@ -1,0 +1,57 @@
+"""``kickcap track TAKE_DIR --out poses.jsonl``: a pose recording from a take."""
+
+from __future__ import annotations
+
+from app.tracking import choose_body, engine_for, run_take
+from mocap.engine import LIMB_METHODS, EngineParams
+from mocap.pose import PoseWriter
+
+
+def register(sub) -> None:
+    p = sub.add_parser("track", help="estimate poses from a take directory")
+    p.add_argument("take", help="take directory (DESIGN section 3)")
+    p.add_argument("--out", required=True, help="pose recording to write (JSON Lines)")
+    p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
+    p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method,
+                   help="elbow/knee method (default: %(default)s)")
+    p.add_argument("--debug-video", help="write the diagnostics pictures as an mp4")
+    p.add_argument("--frames", type=int, help="stop after this many frames")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from app.take import Take
+
+    take = Take.open(args.take)
+    body = choose_body(take, args.body)
+    engine = engine_for(take, body, EngineParams(limb_method=args.limbs))
+    video = None
+    lost = 0
+    with PoseWriter(args.out, fps=take.rig.fps, source=str(args.take),
+                    limbs=args.limbs) as out:
+        for frames, pose, diag in run_take(take, engine, progress=not args.quiet,
+                                           limit=args.frames):
+            out.write(pose)
+            lost += diag.lost
+            if args.debug_video:
+                from app.overlay import debug_picture
+
+                pic = debug_picture(frames, diag, f"frame {pose.frame}  facing "
+                                    f"{diag.facing_deg:.0f} deg  hands {diag.hand_mode}")
+                if video is None:
+                    video = _writer(args.debug_video, pic.shape, take.rig.fps)
+                video.write(pic)
+    if video is not None:
+        video.release()
+    print(f"{args.out}: {out.frames} frames ({lost} with tracking lost)")
+    return 0
+
+
+def _writer(path, shape, fps):
+    import cv2
+
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (shape[1], shape[0]))
+    if not w.isOpened():
+        raise OSError(f"{path}: cannot open a video writer (mp4v)")
+    return w

@@ -1,0 +1,91 @@
+"""Pictures of what the engine saw: each view with its silhouette contour, Lv maxima
+and labelled features, the top view with the arm-free region and principal axis (the
+paper's figs. 7 and 8)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from mocap.views import ViewRecord
+
+COLOURS = {  # BGR
+    "head": (0, 255, 255),
+    "l_hand": (255, 80, 0),
+    "r_hand": (0, 80, 255),
+    "l_foot": (255, 200, 0),
+    "r_foot": (0, 200, 255),
+}
+
+
+def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "") -> np.ndarray:
+    """A copy of ``image`` (H, W, 3) uint8 BGR with the record drawn on it."""
+    out = image.copy()
+    if rec.role == "top" and rec.core is not None:
+        tint = out.copy()
+        tint[rec.core > 0] = (0.5 * tint[rec.core > 0] + (0, 90, 0)).astype(np.uint8)
+        out = tint
+    if rec.contour is not None:
+        cv2.polylines(out, [np.round(rec.contour).astype(np.int32)], True, (0, 255, 0), 1)
+    for p in rec.maxima:
+        cv2.circle(out, _pt(p), 4, (255, 255, 255), 1, cv2.LINE_AA)
+    if rec.found:
+        cv2.drawMarker(out, _pt(rec.centroid), (0, 0, 255), cv2.MARKER_CROSS, 12, 2)
+        cv2.circle(out, _pt(rec.start), 3, (255, 0, 255), -1)
+    if rec.axis is not None and rec.core_centroid is not None:
+        c = rec.core_centroid
+        for sgn in (-1, 1):
+            cv2.line(out, _pt(c), _pt(c + sgn * 120 * rec.axis), (255, 0, 255), 2, cv2.LINE_AA)
+        normal = np.array([-rec.axis[1], rec.axis[0]])
+        cv2.line(out, _pt(c - 60 * normal), _pt(c + 60 * normal), (255, 0, 255), 1, cv2.LINE_AA)
+    for name, p in rec.features.items():
+        col = COLOURS.get(name, (255, 255, 255))
+        cv2.circle(out, _pt(p), 7, col, 2, cv2.LINE_AA)
+        cv2.putText(out, name, _pt(p + [8, -8]), cv2.FONT_HERSHEY_SIMPLEX, 0.45, col, 1,
+                    cv2.LINE_AA)
+    label = title or rec.camera
+    if rec.hidden:
+        label += "  hidden: " + ",".join(rec.hidden)
+    cv2.putText(out, label, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2,
+                cv2.LINE_AA)
+    return out
+
+
+def mosaic(images: list[np.ndarray], columns: int = 3, width: int = 1280) -> np.ndarray:
+    """Tile same-size images into one picture ``width`` pixels wide."""
+    h, w = images[0].shape[:2]
+    rows = (len(images) + columns - 1) // columns
+    canvas = np.zeros((rows * h, columns * w, 3), np.uint8)
+    for i, img in enumerate(images):
+        r, c = divmod(i, columns)
+        canvas[r * h : (r + 1) * h, c * w : (c + 1) * w] = img
+    scale = width / canvas.shape[1]
+    return cv2.resize(canvas, (width, int(round(canvas.shape[0] * scale))),
+                      interpolation=cv2.INTER_AREA)
+
+
+def debug_picture(frames: dict[str, np.ndarray], diag, caption: str = "") -> np.ndarray:
+    """All views of one frame with the engine's records drawn, tiled, with a caption."""
+    tiles = []
+    for name, img in frames.items():
+        if img is None:
+            continue
+        rec = diag.records.get(name)
+        role = ""
+        if name in diag.front:
+            role = " [front]"
+        elif name == diag.side:
+            role = " [side]"
+        tiles.append(draw_view(img, rec, name + role) if rec is not None else img)
+    pic = mosaic(tiles)
+    text = caption or (
+        f"facing {diag.facing_deg:.0f} deg  hands {diag.hand_mode}  "
+        f"{'LOST' if diag.lost else ''}"
+    )
+    cv2.putText(pic, text, (10, pic.shape[0] - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
+                (255, 255, 255), 2, cv2.LINE_AA)
+    return pic
+
+
+def _pt(p) -> tuple[int, int]:
+    return int(round(float(p[0]))), int(round(float(p[1])))
