@@ -38,6 +38,9 @@ def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "") -> np.ndarray
             cv2.line(out, _pt(c), _pt(c + sgn * 120 * rec.axis), (255, 0, 255), 2, cv2.LINE_AA)
         normal = np.array([-rec.axis[1], rec.axis[0]])
         cv2.line(out, _pt(c - 60 * normal), _pt(c + 60 * normal), (255, 0, 255), 1, cv2.LINE_AA)
+    for p in rec.colour_hands:
+        q = _pt(p)
+        cv2.rectangle(out, (q[0] - 5, q[1] - 5), (q[0] + 5, q[1] + 5), (255, 0, 255), 2)
     for name, p in rec.features.items():
         col = COLOURS.get(name, (255, 255, 255))
         cv2.circle(out, _pt(p), 7, col, 2, cv2.LINE_AA)

@@ -23,13 +23,12 @@ import numpy as np
 
 from mocap import fusion, limbs
 from mocap.body import Body
-from mocap.contour import region_centroid
 from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
 from mocap.rig import Rig
 from mocap.silhouette import Background, SilhouetteParams
-from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewAnalyzer, ViewRecord
+from mocap.views import ViewAnalyzer, ViewRecord, view_hints
 
 LIMB_METHODS = ("paper", "bones", "ik")
 
@@ -74,6 +73,7 @@ class Diagnostics:
         lost: tracking lost (person absent or features inconsistent); the engine
             re-initialises from the initial-pose assumption.
         ik: (4, 3) float64 elbows and knees by analytic IK (the baseline), world metres.
+        views: landmark -> the cameras whose observations were used for it.
         timings: stage -> seconds.
     """
 
@@ -85,36 +85,8 @@ class Diagnostics:
     not_visible: list[str] = field(default_factory=list)
     lost: bool = False
     ik: np.ndarray = field(default_factory=lambda: np.full((4, 3), np.nan))
+    views: dict[str, list[str]] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
-
-
-def initial_pose_template(body: Body, position: np.ndarray, facing: np.ndarray) -> np.ndarray:
-    """The paper's assumed initial pose (arms spread, legs a little apart), (14, 3).
-
-    Args:
-        position: (3,) the person's floor position (z ignored); facing: (3,) unit.
-    """
-    f, left = fusion.body_frame(facing)
-    base = np.array([position[0], position[1], 0.0])
-    up = fusion.UP
-    p = np.full((len(JOINTS), 3), np.nan)
-    sh = base + up * body.shoulder_z
-    arm = body.upper_arm + body.forearm
-    droop = np.radians(35)
-    for side, s in (("l", 1.0), ("r", -1.0)):
-        shoulder = sh + s * left * body.shoulder_width / 2
-        p[JI[f"{side}_shoulder"]] = shoulder
-        dirn = s * left * np.cos(droop) - up * np.sin(droop)
-        p[JI[f"{side}_elbow"]] = shoulder + dirn * body.upper_arm
-        p[JI[f"{side}_hand"]] = shoulder + dirn * arm
-        hip = base + up * body.hip_height + s * left * body.hip_width / 2
-        p[JI[f"{side}_hip"]] = hip
-        foot = base + s * left * (body.hip_width / 2 + 0.12) + f * body.foot * 0.6
-        p[JI[f"{side}_foot"]] = foot
-        p[JI[f"{side}_knee"]] = 0.5 * (hip + foot) + f * 0.02
-    p[JI["head"]] = base + up * body.height
-    p[JI["torso"]] = base + up * body.torso_height
-    return p
 
 
 class Engine:
@@ -173,40 +145,25 @@ class Engine:
 
     # --- per frame ----------------------------------------------------------------
 
-    def _hints(self, records_positions: np.ndarray | None) -> dict[str, dict]:
-        p = self.previous if self.previous is not None else records_positions
-        if p is None:
+    def _hints(self) -> dict[str, dict]:
+        """The previous pose projected into every view (none before the first pose)."""
+        if self.previous is None:
             return {}
-        hints = {}
-        for cam in self.rig:
-            names = TOP_FEATURES if cam.role == "top" else SIDE_FEATURES
-            px = cam.project(p[[JI[n] for n in names]])
-            hints[cam.name] = {n: px[i] if np.all(np.isfinite(px[i])) else None
-                               for i, n in enumerate(names)}
-        return hints
+        return {cam.name: view_hints(cam, self.previous) for cam in self.rig}
 
-    def _template_for(self, frames) -> np.ndarray | None:
-        """Initial-pose template at the silhouettes' triangulated position."""
-        recs = {}
-        for cam in self.rig.by_role("side"):
+    def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:
+        """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set.
+
+        Each camera's step is independent; the hints are the previous pose projected,
+        so this could run in another process (see :mod:`app.distributed`).
+        """
+        hints = self._hints()
+        records = {}
+        for cam in self.rig:
             img = frames.get(cam.name)
-            if img is None:
-                continue
-            an = self.analyzers[cam.name]
-            g, area = region_centroid(an.silhouettes(img))
-            if area > 0:
-                recs[cam.name] = g
-        if len(recs) < 2:
-            return None
-        px = np.full((len(self.rig), 1, 2), np.nan)
-        for i, cam in enumerate(self.rig):
-            if cam.name in recs:
-                px[i, 0] = recs[cam.name]
-        pos, _ = self.rig.triangulate(px)
-        if not np.all(np.isfinite(pos[0])):
-            return None
-        facing = self.facing if self.missed == 0 else self.arc_direction
-        return initial_pose_template(self.body, pos[0], facing)
+            if img is not None:
+                records[cam.name] = self.analyzers[cam.name].analyze(img, hints.get(cam.name))
+        return records
 
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.
@@ -218,22 +175,17 @@ class Engine:
         Returns:
             the Pose; all NaN when no person is seen. ``self.diagnostics`` describes it.
         """
+        return self.fuse(self.analyze(frames), t)
+
+    def fuse(self, records: dict[str, ViewRecord], t: float | None = None) -> Pose:
+        """3D fusion and limbs (the paper's 3DPM) from the per-camera records."""
         t = self.frame / self.rig.fps if t is None else t
-        diag = Diagnostics()
-        template = None
-        if self.previous is None:
-            template = self._template_for(frames)
-        hints = self._hints(template)
-        for cam in self.rig:
-            img = frames.get(cam.name)
-            if img is None:
-                continue
-            diag.records[cam.name] = self.analyzers[cam.name].analyze(img, hints.get(cam.name))
-        for rec in diag.records.values():
+        diag = Diagnostics(records=records)
+        for rec in records.values():
             for k, v in rec.timings.items():
                 diag.timings[k] = diag.timings.get(k, 0.0) + v
         t0 = time.perf_counter()
-        positions, conf = self._fuse(diag, template)
+        positions, conf = self._fuse(diag)
         diag.timings["fusion"] = time.perf_counter() - t0 - diag.timings.get("limbs", 0.0)
         pose = Pose(positions, conf, t=t, frame=self.frame)
         diag.not_visible = [n for n, ok in zip(JOINTS, pose.known, strict=True) if not ok]
@@ -241,7 +193,7 @@ class Engine:
         self.diagnostics = diag
         return pose
 
-    def _fuse(self, diag: Diagnostics, template) -> tuple[np.ndarray, np.ndarray]:
+    def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
         records = diag.records
         pos = np.full((len(JOINTS), 3), np.nan)
@@ -252,16 +204,63 @@ class Engine:
             diag.lost = True
             self.reset()
             return pos, conf
-        # person position: all side centroids, linear triangulation
+        prev = self.previous
+        top_rec = records.get(self.top.name) if self.top is not None else None
+        if top_rec is not None and not top_rec.found:
+            top_rec = None
+
+        def observe(feature, cams):
+            return {n: records[n].features[feature] for n in cams
+                    if feature in records[n].features}
+
+        def put(name, r, c=1.0):
+            if r is not None:
+                pos[JI[name]] = r[0]
+                conf[JI[name]] = c * min(1.0, 0.4 + 0.2 * len(r[2])) / (1.0 + r[1] / 4.0)
+                diag.views[name] = sorted(r[2])
+            return r
+
+        def consensus(name, cams, c=1.0, reach=None):
+            prior = prev[JI[name]] if prev is not None else None
+            obs = {n: p[None] for n, p in observe(name, cams).items()}
+            return put(name, fusion.consensus_point(rig, obs, prm.max_stereo_error, prior,
+                                                    reach=reach), c)
+
+        def consensus_pair(names, cams, reaches, avoid=None, colour=False):
+            pools = {}
+            for n in cams:
+                got = [records[n].features[f] for f in names if f in records[n].features]
+                if got:
+                    pools[n] = np.array(got)
+            priors = tuple(prev[JI[f]] if prev is not None else None for f in names)
+            res = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors,
+                                             reaches, avoid))
+            if colour and any(r is None for r in res):
+                # a hand off the contour (in front of the body): its skin-coloured blob
+                # ends, in the views that agree, minus the points the other hand used
+                for k in range(len(names)):
+                    if res[k] is not None:
+                        continue
+                    skin = {n: r.colour_hands for n, r in records.items()
+                            if n in cams and len(r.colour_hands)}
+                    other = res[1 - k]
+                    avoid_k = avoid
+                    if other is not None:
+                        pts = np.vstack([avoid[0], other[0][None]])
+                        avoid_k = (pts, avoid[1])
+                    res[k] = fusion.consensus_point(rig, skin, prm.max_stereo_error,
+                                                    priors[k], reach=reaches[k],
+                                                    avoid=avoid_k)
+            return [put(f, r, 1.0) for f, r in zip(names, res, strict=True)]
+
+        # the silhouette centroid (the paper's torso point) lies at the pelvis: the
+        # mid-hip, measured; all side views' centroid rays, linear triangulation
         px = np.full((len(rig), 1, 2), np.nan)
         for i, cam in enumerate(rig):
             if cam.name in side_found:
                 px[i, 0] = records[cam.name].centroid
-        centre, _ = rig.triangulate(px)
-        centre = centre[0]
-        top_rec = records.get(self.top.name) if self.top is not None else None
-        if top_rec is not None and not top_rec.found:
-            top_rec = None
+        mid_hip, _ = rig.triangulate(px)
+        mid_hip = mid_hip[0]
         # facing from the top view (sign from continuity)
         if top_rec is not None:
             f = fusion.facing_from_top(self.top, top_rec, body.shoulder_z, self.facing)
@@ -269,83 +268,65 @@ class Engine:
                 self.facing = f
         facing = self.facing
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
-        choice = fusion.select_views(rig, centre, facing, side_found)
+        choice = fusion.select_views(rig, mid_hip, facing, side_found)
         diag.front, diag.side = choice.front, choice.side
-        max_err = prm.max_stereo_error
-
-        def put(name, result, c=1.0):
-            if result is not None:
-                pos[JI[name]] = result[0]
-                conf[JI[name]] = c / (1.0 + result[1] / 4.0)
-
-        def front_or_best(feature):
-            r = None
-            if len(choice.front) == 2:
-                r = fusion.stereo(rig, records, choice.front, feature)
-            if r is not None and r[1] < max_err:
-                return r
-            return fusion.best_pair(rig, records, feature, side_found, max_err)
-
-        torso = front_or_best("centroid")
-        if torso is None:
-            torso = (centre, 0.0) if np.all(np.isfinite(centre)) else None
-        put("torso", torso, 0.8)
-        put("head", front_or_best("head"))
-        for foot in ("l_foot", "r_foot"):
-            put(foot, front_or_best(foot))
-        # hands: the hand rule
-        facing_px = None
-        if top_rec is not None and top_rec.core_centroid is not None:
-            a = self.top.project(np.array([centre, centre + 0.3 * facing]))
-            facing_px = a[1] - a[0]
-        limit = prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z) \
-            if self.top is not None else 0.0
-        for hand in ("l_hand", "r_hand"):
-            r, mode = None, "none"
-            tip = top_rec.features.get(hand) if top_rec is not None else None
-            if tip is not None and facing_px is not None and \
-                    fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit:
-                order = sorted(side_found, key=lambda n: abs(choice.dots.get(n, 1.0)))
-                for s in order:
-                    cand = fusion.stereo(rig, records, (self.top.name, s), hand)
-                    if cand is not None and cand[1] < max_err:
-                        r, mode = cand, "top+side" if s == choice.side else f"top+{s}"
-                        break
-            if r is None:
-                r = front_or_best(hand)
-                mode = "front" if r is not None else "none"
-            diag.hand_mode[hand] = mode
-            put(hand, r)
-        # shoulders and hips
-        torso_p = pos[JI["torso"]]
-        if np.all(np.isfinite(torso_p)):
-            z = torso_p[2] + body.shoulder_height
-            sh = None
-            if top_rec is not None:
-                sh = fusion.shoulders_from_top(self.top, top_rec, body, facing, z)
+        consensus("head", side_found)
+        # trunk: mid-hip from the centroids, mid-shoulder 2D above it towards the head,
+        # the shoulder line's direction from the top view
+        head = pos[JI["head"]]
+        if np.all(np.isfinite(mid_hip)):
+            trunk = fusion.UP
+            if np.all(np.isfinite(head)):
+                d = head - mid_hip
+                if np.linalg.norm(d) > 0.3 and d[2] > 0:
+                    trunk = d / np.linalg.norm(d)
+            mid_sh = mid_hip + trunk * 2 * body.shoulder_height
             left = fusion.left_of(facing)
-            if sh is None or not np.all(np.isfinite(sh[0])):
-                mid = torso_p + fusion.UP * body.shoulder_height
-                sh = (mid + left * body.shoulder_width / 2, mid - left * body.shoulder_width / 2)
-            pos[JI["l_shoulder"]], pos[JI["r_shoulder"]] = sh
-            conf[JI["l_shoulder"]] = conf[JI["r_shoulder"]] = 0.7
-            mid_hip = torso_p - fusion.UP * body.shoulder_height
+            left = left - (left @ trunk) * trunk
+            left /= np.linalg.norm(left)
+            pos[JI["torso"]] = 0.5 * (mid_hip + mid_sh)
+            pos[JI["l_shoulder"]] = mid_sh + left * body.shoulder_width / 2
+            pos[JI["r_shoulder"]] = mid_sh - left * body.shoulder_width / 2
             pos[JI["l_hip"]] = mid_hip + left * body.hip_width / 2
             pos[JI["r_hip"]] = mid_hip - left * body.hip_width / 2
-            conf[JI["l_hip"]] = conf[JI["r_hip"]] = 0.6
+            c_trunk = 0.8 if np.all(np.isfinite(head)) else 0.5
+            for n in ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"):
+                conf[JI[n]] = c_trunk
+        reach_leg = 1.15 * (body.thigh + body.shank)
+        for foot in ("l_foot", "r_foot"):
+            consensus(foot, side_found, reach=(pos[JI[foot[0] + "_hip"]], reach_leg))
+        hand_views = side_found + ([self.top.name] if top_rec is not None else [])
+        limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
+                 if self.top is not None else 0.0)
+        facing_px = None
+        if top_rec is not None and np.all(np.isfinite(mid_hip)):
+            a = self.top.project(np.array([mid_hip, mid_hip + 0.3 * facing]))
+            facing_px = a[1] - a[0]
+        reach_arm = 1.15 * (body.upper_arm + body.forearm)
+        fold_arm = 0.8 * abs(body.forearm - body.upper_arm)
+        hands = consensus_pair(("l_hand", "r_hand"), hand_views,
+                               tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr"),
+                               avoid=(pos[[JI["l_shoulder"], JI["r_shoulder"]]], fold_arm),
+                               colour=True)
+        for hand, r in zip(("l_hand", "r_hand"), hands, strict=True):
+            # the paper's hand rule decides which pair should see the hand ...
+            tip = top_rec.features.get(hand) if top_rec is not None else None
+            rule = "front"
+            if tip is not None and facing_px is not None and \
+                    fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit:
+                rule = "top+side"
+            # ... and the consensus takes every view that agrees
+            diag.hand_mode[hand] = "none" if r is None else (
+                "top+side" if self.top.name in r[2] else "front") + f" (rule: {rule})"
         # tracking state
-        if not np.all(np.isfinite(pos[JI["head"]])):
-            self.missed += 1
-        else:
-            self.missed = 0
+        self.missed = 0 if np.all(np.isfinite(head)) else self.missed + 1
         t0 = time.perf_counter()
-        self._limbs(pos, conf, diag, template)
+        self._limbs(pos, conf, diag)
         diag.timings["limbs"] = time.perf_counter() - t0
         if self.missed >= prm.lost_after:
             diag.lost = True
             self.reset()
         else:
-            prev = self.previous if self.previous is not None else template
             merged = pos.copy()
             if prev is not None:
                 bad = ~np.all(np.isfinite(merged), axis=1)
@@ -353,7 +334,7 @@ class Engine:
             self.previous = merged
         return pos, conf
 
-    def _limbs(self, pos, conf, diag: Diagnostics, template) -> None:
+    def _limbs(self, pos, conf, diag: Diagnostics) -> None:
         body = self.body
         cams, masks = [], []
         for cam in self.rig:
@@ -362,7 +343,7 @@ class Engine:
                 cams.append(cam)
                 masks.append(rec.mask)
         sils = limbs.SilhouetteSet(cams, masks)
-        prev = self.previous if self.previous is not None else template
+        prev = self.previous
         for k, (joint, root, tip, f1, f2) in enumerate(LIMB_CHAINS):
             r, h = pos[JI[root]], pos[JI[tip]]
             if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):

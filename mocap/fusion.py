@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.body import Body
-from mocap.rig import Camera, Rig
+from mocap.rig import Camera, Rig, closest_point_midpoint
 from mocap.views import ViewRecord
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -160,3 +160,132 @@ def shoulders_from_top(
     p2 = ray_plane_z(top_cam, top.core_centroid - half * top.axis, z)
     left = left_of(facing)
     return (p1, p2) if (p1 - p2) @ left > 0 else (p2, p1)
+
+
+def consensus_point(
+    rig: Rig,
+    observations: dict[str, np.ndarray],
+    threshold: float,
+    prior: np.ndarray | None = None,
+    prior_radius: float = 0.5,
+    reach: tuple[np.ndarray, float] | None = None,
+    avoid: tuple[np.ndarray, float] | None = None,
+) -> tuple[np.ndarray, float, dict[str, int]] | None:
+    """Triangulate one feature from every view that reported a candidate for it,
+    rejecting views whose candidates disagree (the pair-wise generalisation of the
+    paper's view selection).
+
+    Every pair of candidates in two different views proposes a point (two-ray
+    midpoint); the proposal that the most views confirm (a candidate reprojecting
+    within ``threshold`` px) wins, ties broken by the smaller error; then a DLT over
+    the confirming candidates.
+
+    Args:
+        observations: camera name -> (K, 2) candidate pixels in that view (K >= 1).
+        threshold: reprojection error in pixels for a view to count as confirming.
+        prior: (3,) previous position; proposals farther than ``prior_radius`` metres
+            from it are considered only when nothing nearer exists.
+        reach: ``(centre (3,), radius m[, inner radius m])``: the point must lie within
+            the sphere (a hand within arm's reach of its shoulder) and outside the
+            inner one (a hand tip cannot touch its own shoulder).
+        avoid: ``(points (M, 3), radius m)``: places the point cannot be (a hand tip
+            is not at either shoulder, where skin blobs also end).
+    Returns:
+        (point (3,), RMS reprojection error px, {camera: index of the candidate
+        used}), or None.
+    """
+    names = [n for n in observations if len(observations[n])]
+    if len(names) < 2:
+        return None
+    cams = [rig[n] for n in names]
+    cand = [np.asarray(observations[n], dtype=np.float64).reshape(-1, 2) for n in names]
+    view_of = np.concatenate([np.full(len(c), i) for i, c in enumerate(cand)])
+    pts2d = np.concatenate(cand)
+    origins, dirs = np.empty((len(pts2d), 3)), np.empty((len(pts2d), 3))
+    for i, (c, obs) in enumerate(zip(cams, cand, strict=True)):
+        o, d = c.ray(obs)
+        origins[view_of == i], dirs[view_of == i] = o, d
+    ii, jj = np.triu_indices(len(pts2d), k=1)
+    keep = view_of[ii] != view_of[jj]
+    ii, jj = ii[keep], jj[keep]
+    if len(ii) == 0:
+        return None
+    props = closest_point_midpoint(origins[ii], dirs[ii], origins[jj], dirs[jj])  # (P, 3)
+    err = np.full((len(names), len(props)), np.inf)
+    which = np.zeros((len(names), len(props)), dtype=int)
+    for v, (c, obs) in enumerate(zip(cams, cand, strict=True)):
+        e = np.linalg.norm(c.project(props)[None] - obs[:, None], axis=2)  # (K, P)
+        e = np.where(np.isfinite(e), e, np.inf)
+        which[v] = np.argmin(e, axis=0)
+        err[v] = e[which[v], np.arange(len(props))]
+    inl = err < threshold
+    count = inl.sum(axis=0)
+    mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
+    valid = np.all(np.isfinite(props), axis=1) & (count >= 2)
+    valid &= (props[:, 2] > -0.2) & (props[:, 2] < 2.6)
+    if reach is not None and np.all(np.isfinite(reach[0])):
+        dist = np.linalg.norm(props - reach[0], axis=1)
+        valid &= (dist < reach[1]) & (dist > (reach[2] if len(reach) > 2 else 0.0))
+    if avoid is not None:
+        pts_avoid = np.asarray(avoid[0], dtype=np.float64).reshape(-1, 3)
+        pts_avoid = pts_avoid[np.all(np.isfinite(pts_avoid), axis=1)]
+        if len(pts_avoid):
+            d = np.linalg.norm(props[:, None] - pts_avoid[None], axis=2).min(axis=1)
+            valid &= d > avoid[1]
+    if prior is not None and np.all(np.isfinite(prior)):
+        near = np.linalg.norm(props - prior, axis=1) < prior_radius
+        if (valid & near).any():
+            valid &= near
+    if not valid.any():
+        return None
+    score = np.where(valid, count - mean_err / (threshold * 4), -np.inf)
+    best = int(np.argmax(score))
+    used = {names[v]: int(which[v, best]) for v in range(len(names)) if inl[v, best]}
+    px = np.full((len(rig), 1, 2), np.nan)
+    for n, k in used.items():
+        px[rig.names.index(n), 0] = cand[names.index(n)][k]
+    point, e = rig.triangulate(px)
+    if not np.all(np.isfinite(point[0])) or (
+        reach is not None and np.all(np.isfinite(reach[0]))
+        and np.linalg.norm(point[0] - reach[0]) >= reach[1]
+    ):
+        point, e = props[best][None], mean_err[best : best + 1]
+    return point[0], float(e[0]), used
+
+
+def consensus_pair(
+    rig: Rig,
+    pools: dict[str, np.ndarray],
+    threshold: float,
+    priors: tuple[np.ndarray | None, np.ndarray | None],
+    reaches: tuple[tuple | None, tuple | None],
+    avoid: tuple[np.ndarray, float] | None = None,
+):
+    """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
+
+    A view's left/right labels come from 2D tracking and can be swapped; here each
+    view's candidates of both labels form one pool, the first landmark takes the
+    candidates that best agree (within its reach), the second what remains; both
+    orders are tried and the one with more confirming views kept.
+
+    Args:
+        pools: camera -> (K, 2) candidate pixels (either label).
+        priors, reaches: per landmark (left first), as for :func:`consensus_point`.
+    Returns:
+        (result_left, result_right), each as :func:`consensus_point` returns, or None.
+    """
+    best, best_score = (None, None), -1.0
+    for order in ((0, 1), (1, 0)):
+        results: list = [None, None]
+        remaining = {n: np.asarray(p, dtype=np.float64).reshape(-1, 2) for n, p in pools.items()}
+        for k in order:
+            r = consensus_point(rig, remaining, threshold, priors[k], reach=reaches[k],
+                                avoid=avoid)
+            results[k] = r
+            if r is not None:
+                remaining = {n: np.delete(p, r[2][n], axis=0) if n in r[2] else p
+                             for n, p in remaining.items()}
+        score = sum(len(r[2]) - 0.01 * r[1] for r in results if r is not None)
+        if score > best_score:
+            best, best_score = tuple(results), score
+    return best

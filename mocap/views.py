@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mocap.colour import SkinParams, hand_candidates, skin_mask
 from mocap.contour import (
     Contour,
     circular_smooth,
@@ -23,7 +24,7 @@ from mocap.contour import (
     lv,
     trace_contour,
 )
-from mocap.silhouette import Background, SilhouetteParams, SilhouetteTracker
+from mocap.silhouette import Background, SilhouetteParams, SilhouetteTracker, bounding_box
 from mocap.top import principal_axis, remove_arms
 
 SIDE_FEATURES = ("head", "l_hand", "r_hand", "l_foot", "r_foot")
@@ -48,6 +49,7 @@ class ViewRecord:
         mask: (H, W) uint8 silhouette (kept for the fusion's silhouette tests and
             for pictures; it does not need to travel when fusion runs elsewhere).
         contour: (N, 2) float64 contour points (for pictures).
+        colour_hands: (K, 2) float64 hand-tip candidates from skin colour (side views).
         core: (H, W) uint8 top camera's region without arms (for pictures), or None.
     """
 
@@ -65,6 +67,7 @@ class ViewRecord:
     mask: np.ndarray | None = None
     contour: np.ndarray | None = None
     core: np.ndarray | None = None
+    colour_hands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -88,6 +91,22 @@ class ContourParams:
     search: float = 0.12
     curvature_k: float = 0.025
     hint_radius: float = 0.22
+
+
+def view_hints(camera, positions: np.ndarray) -> dict[str, np.ndarray | None]:
+    """Where a pose's features fall in one view: the analysis hints.
+
+    Args:
+        camera: a :class:`mocap.rig.Camera`.
+        positions: (14, 3) float64 pose, metres world (NaN rows allowed).
+    Returns:
+        feature name -> (2,) pixel, or None when unknown or behind the camera.
+    """
+    from mocap.pose import J
+
+    names = TOP_FEATURES if camera.role == "top" else SIDE_FEATURES
+    px = camera.project(positions[[J[n] for n in names]])
+    return {n: px[i] if np.all(np.isfinite(px[i])) else None for i, n in enumerate(names)}
 
 
 def lv_maxima(contour: Contour, params: ContourParams) -> np.ndarray:
@@ -131,6 +150,7 @@ class ViewAnalyzer:
         self.role = role
         self.silhouettes = SilhouetteTracker(background, silhouette_params)
         self.params = contour_params or ContourParams()
+        self.skin = SkinParams()
         self.previous: dict[str, float] = {}  # feature -> contour position in [0, 1)
 
     def analyze(self, image: np.ndarray, hints: dict[str, np.ndarray] | None = None) -> ViewRecord:
@@ -166,6 +186,12 @@ class ViewAnalyzer:
                 rec.hidden.append(name)
         n = len(contour)
         self.previous = {k: v / n for k, v in assigned.items()}
+        if self.role == "side":
+            box = bounding_box(mask)
+            skin = skin_mask(image, mask, box, self.skin)
+            height = float(np.ptp(contour.points[:, 1]))
+            rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height,
+                                               self.skin)
         rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t2
         return rec
 
@@ -178,6 +204,8 @@ class ViewAnalyzer:
         """
         if len(idx) == 0:
             return {}
+        if not self.previous and not any(h is not None for h in hints.values()):
+            return initial_assignment(contour, idx) if self.role == "side" else {}
         n = len(contour)
         pts = contour.points[idx]
         height = max(np.ptp(contour.points[:, 1]), np.ptp(contour.points[:, 0]), 1.0)
@@ -210,4 +238,95 @@ class ViewAnalyzer:
                 continue
             out[name] = int(idx[j])
             used.add(j)
+        # Re-acquisition (the paper re-finds a feature within a few frames of its
+        # reappearing): a feature still unassigned takes the nearest free maximum in
+        # the part of the region where such a feature can be, however far its hint.
+        top, bottom = contour.points[:, 1].min(), contour.points[:, 1].max()
+        rel = (pts[:, 1] - top) / max(bottom - top, 1.0)  # 0 = top of region, 1 = bottom
+        zone = {"head": rel < 0.2, "l_foot": rel > 0.7, "r_foot": rel > 0.7}
+        for name in names:
+            hint = hints.get(name)
+            if name in out or hint is None or not np.all(np.isfinite(hint)):
+                continue
+            allowed = zone.get(name, rel < 0.85) if self.role == "side" else np.ones(len(idx), bool)
+            free = [j for j in range(len(idx)) if j not in used and allowed[j]]
+            if free:
+                j = min(free, key=lambda j: np.linalg.norm(pts[j] - hint))
+                out[name] = int(idx[j])
+                used.add(j)
         return out
+
+
+def initial_assignment(contour: Contour, idx: np.ndarray) -> dict[str, int]:
+    """The paper's frame-0 rule: the person stands in the initial pose (arms spread,
+    legs apart) facing the cameras, so the features appear in a known order.
+
+    The head is the maximum nearest the start point S (top of the region); the feet
+    the two lowest of the rest, the hands the two others farthest from the centroid
+    above the feet. Facing the camera, the subject's left is on the image's right.
+    """
+    pts = contour.points[idx]
+    n = len(contour)
+    out: dict[str, int] = {}
+    pos = idx / n
+    head = int(np.argmin(np.minimum(pos, 1.0 - pos)))
+    out["head"] = int(idx[head])
+    rest = [j for j in range(len(idx)) if j != head]
+    g = contour.centroid
+    feet = sorted(rest, key=lambda j: -pts[j, 1])[:2]
+    feet = [j for j in feet if pts[j, 1] > g[1]]
+    for j in feet:
+        out["l_foot" if pts[j, 0] > g[0] else "r_foot"] = int(idx[j])
+    others = [j for j in rest if j not in feet and pts[j, 1] < g[1] + 0.5 * (
+        contour.points[:, 1].max() - g[1])]
+    for j in sorted(others, key=lambda j: -abs(pts[j, 0] - g[0]))[:2]:
+        name = "l_hand" if pts[j, 0] > g[0] else "r_hand"
+        if name not in out:
+            out[name] = int(idx[j])
+    return out
+
+
+_WIRE_ARRAYS = ("centroid", "start", "maxima", "core_centroid", "axis", "contour",
+                "colour_hands")
+
+
+def record_to_wire(rec: ViewRecord) -> tuple[dict, bytes | None]:
+    """A record as a JSON-able header and the silhouette as PNG bytes (for a socket).
+
+    The top camera's arm-free region is not sent (pictures only); everything the
+    fusion uses is.
+    """
+    import cv2
+
+    head = {"camera": rec.camera, "role": rec.role, "found": rec.found, "area": rec.area,
+            "hidden": list(rec.hidden), "timings": dict(rec.timings),
+            "features": {k: [float(x) for x in v] for k, v in rec.features.items()}}
+    for name in _WIRE_ARRAYS:
+        v = getattr(rec, name)
+        head[name] = None if v is None else np.asarray(v, dtype=np.float64).tolist()
+    png = None
+    if rec.mask is not None:
+        ok, buf = cv2.imencode(".png", rec.mask, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        png = buf.tobytes() if ok else None
+    return head, png
+
+
+def record_from_wire(head: dict, png: bytes | None) -> ViewRecord:
+    """Inverse of :func:`record_to_wire`."""
+    import cv2
+
+    rec = ViewRecord(camera=head["camera"], role=head["role"], found=bool(head["found"]),
+                     area=float(head["area"]), hidden=list(head["hidden"]),
+                     timings=dict(head["timings"]),
+                     features={k: np.asarray(v, dtype=np.float64)
+                               for k, v in head["features"].items()})
+    for name in _WIRE_ARRAYS:
+        v = head.get(name)
+        if v is not None:
+            arr = np.asarray(v, dtype=np.float64)
+            if name in ("maxima", "contour", "colour_hands"):
+                arr = arr.reshape(-1, 2)
+            setattr(rec, name, arr)
+    if png:
+        rec.mask = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_GRAYSCALE)
+    return rec

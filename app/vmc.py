@@ -1,0 +1,211 @@
+"""Live avatar puppeteering over the VMC protocol (OSC over UDP, python-osc).
+
+Each frame, the pose is retargeted (:mod:`mocap.retarget`, optionally after One Euro
+smoothing, :mod:`mocap.smoothing`) and sent as OSC bundles (time tag "immediately")::
+
+    /VMC/Ext/Root/Pos  "root" px py pz qx qy qz qw   the avatar root: origin, identity
+    /VMC/Ext/Bone/Pos  name px py pz qx qy qz qw     per bone, Unity HumanBodyBones name,
+                                                     local position and rotation
+    /VMC/Ext/OK        1 3 0 tracking                loaded, calibrated, normal mode,
+                                                     tracking 1 (pose seen) / 0 (lost)
+    /VMC/Ext/T         t                             the pose's time, seconds
+
+A bundle never exceeds ``max_bytes`` (1472 by default: a 1500-byte Ethernet MTU less
+the IP and UDP headers, so no datagram fragments); a frame takes as many as needed.
+
+**Coordinate conversion** (Unity is Y up, left-handed; kickcap Z up, right-handed):
+a position ``(x, y, z)`` goes to Unity as ``(x, z, y)`` (:data:`UNITY`, a reflection:
+kickcap +x = Unity +x = the subject's right at rest, kickcap +y = Unity +z = forward,
+kickcap +z = Unity +y = up), and a rotation ``R`` as ``UNITY @ R @ UNITY``; for a
+quaternion that is ``(qx, qy, qz, qw) -> (-qx, -qz, -qy, qw)``. The rest pose (all
+rotations identity) is the retargeting skeleton's T-pose facing Unity +z, which is how
+VRM-normalised humanoids stand, so receivers apply the local rotations as they come.
+The Hips' local position is the mid-hip in the studio (metres, Unity axes) relative
+to the root; other bones send their rest offsets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pythonosc import osc_bundle_builder, osc_message_builder, udp_client
+from pythonosc.osc_bundle import OscBundle
+from pythonosc.osc_message import OscMessage
+from scipy.spatial.transform import Rotation
+
+from mocap.pose import Pose
+from mocap.retarget import BONES, Retargeter, Skeleton
+from mocap.smoothing import OneEuro, OneEuroParams
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 39539
+MAX_BYTES = 1472
+BUNDLE_HEADER = 16  # "#bundle\0" + 8-byte time tag
+
+UNITY = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+"""kickcap (Z up, right-handed) -> Unity (Y up, left-handed): swaps y and z."""
+
+
+def parse_target(text: str) -> tuple[str, int]:
+    """``"HOST:PORT"`` (or ``":PORT"``, ``"HOST"``) -> (host, port); ValueError otherwise."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host, port = text, str(DEFAULT_PORT)
+    host = host.strip("[]") or DEFAULT_HOST
+    try:
+        number = int(port)
+    except ValueError:
+        number = -1
+    if not 0 < number < 65536:
+        raise ValueError(f"--vmc {text!r}: expected HOST:PORT with a port in 1..65535")
+    return host, number
+
+
+def unity_position(p: np.ndarray) -> np.ndarray:
+    """(3,) kickcap metres -> (3,) Unity metres."""
+    return UNITY @ np.asarray(p, dtype=np.float64)
+
+
+def unity_rotation(R: np.ndarray) -> np.ndarray:
+    """(3, 3) kickcap rotation -> (4,) Unity quaternion (qx, qy, qz, qw), qw >= 0."""
+    q = Rotation.from_matrix(UNITY @ R @ UNITY).as_quat()
+    return -q if q[3] < 0 else q
+
+
+def _message(address: str, *args) -> OscMessage:
+    m = osc_message_builder.OscMessageBuilder(address=address)
+    for a in args:
+        m.add_arg(a)
+    return m.build()
+
+
+def _pose_args(p: np.ndarray, q: np.ndarray) -> list[float]:
+    return [float(v) for v in (*p, *q)]
+
+
+def frame_messages(
+    skeleton: Skeleton, root: np.ndarray, local: np.ndarray, t: float, tracking: bool
+) -> list[OscMessage]:
+    """The VMC messages of one frame.
+
+    Args:
+        root: (3,) float64, metres, kickcap world: the Hips joint.
+        local: (19, 3, 3) local rotations (:func:`mocap.retarget.retarget_frame`).
+        t: the frame's time, seconds.
+        tracking: whether the pose was seen (``/VMC/Ext/OK``'s tracking status).
+    """
+    msgs = [_message("/VMC/Ext/Root/Pos", "root", *_pose_args(np.zeros(3), [0, 0, 0, 1.0]))]
+    for b, name in enumerate(BONES):
+        pos = root if b == 0 else skeleton.offsets[b]
+        args = _pose_args(unity_position(pos), unity_rotation(local[b]))
+        msgs.append(_message("/VMC/Ext/Bone/Pos", name, *args))
+    msgs.append(_message("/VMC/Ext/OK", 1, 3, 0, int(bool(tracking))))
+    msgs.append(_message("/VMC/Ext/T", float(t)))
+    return msgs
+
+
+def pack(messages: list[OscMessage], max_bytes: int = MAX_BYTES) -> list[OscBundle]:
+    """Messages -> bundles in order, each at most ``max_bytes`` long (greedy)."""
+    bundles, current, size = [], [], BUNDLE_HEADER
+    for m in messages:
+        need = 4 + len(m.dgram)
+        if BUNDLE_HEADER + need > max_bytes:
+            raise ValueError(f"VMC: message {m.address} ({need} bytes) cannot fit a "
+                             f"{max_bytes}-byte bundle")
+        if size + need > max_bytes:
+            bundles.append(current)
+            current, size = [], BUNDLE_HEADER
+        current.append(m)
+        size += need
+    if current:
+        bundles.append(current)
+    out = []
+    for group in bundles:
+        builder = osc_bundle_builder.OscBundleBuilder(osc_bundle_builder.IMMEDIATELY)
+        for m in group:
+            builder.add_content(m)
+        out.append(builder.build())
+    return out
+
+
+class VmcSender:
+    """Retargets poses and sends them as VMC bundles (thin state: the retargeter's
+    previous rotations, the smoother's filter state, counters).
+
+    Args:
+        skeleton: the rest skeleton (from the person's body).
+        client: anything with ``send(bundle)``: python-osc's ``UDPClient`` (see
+            :meth:`udp`), or a recorder in tests.
+        smoothing: One Euro settings, or None for none.
+        max_bytes: the largest bundle.
+    """
+
+    def __init__(self, skeleton: Skeleton, client, smoothing: OneEuroParams | None = None,
+                 max_bytes: int = MAX_BYTES) -> None:
+        self.skeleton = skeleton
+        self.client = client
+        self.retargeter = Retargeter(skeleton)
+        self.smoother = OneEuro(smoothing) if smoothing is not None else None
+        self.max_bytes = max_bytes
+        self.frames = self.bundles = self.bytes = self.failed = self.held = 0
+
+    @classmethod
+    def udp(cls, skeleton: Skeleton, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+            **kwargs) -> VmcSender:
+        """A sender to ``host:port`` over UDP (python-osc's ``UDPClient``)."""
+        return cls(skeleton, udp_client.UDPClient(host, port), **kwargs)
+
+    def send(self, pose: Pose) -> list[OscBundle]:
+        """Retarget ``pose`` and send its bundles; returns them. A datagram the OS
+        refuses (no receiver yet, a full buffer) is counted in ``failed``, not raised."""
+        positions = pose.positions
+        if self.smoother is not None:
+            positions = self.smoother(positions, pose.t)
+        root, local, held, _ = self.retargeter(positions)
+        tracking = bool(np.any(pose.known))
+        bundles = pack(frame_messages(self.skeleton, root, local, pose.t, tracking),
+                       self.max_bytes)
+        for b in bundles:
+            try:
+                self.client.send(b)
+            except (BlockingIOError, ConnectionRefusedError):
+                self.failed += 1
+            self.bytes += b.size
+        self.frames += 1
+        self.bundles += len(bundles)
+        self.held += int(held.sum())
+        return bundles
+
+    def close(self) -> None:
+        sock = getattr(self.client, "_sock", None)  # python-osc keeps it private
+        if sock is not None:
+            sock.close()
+
+
+def run_stream(source, sender: VmcSender, clock, fps: int = 15, frames: int | None = None,
+               realtime: bool = True):
+    """Stream ``source`` through ``sender`` on the fixed-rate loop (:mod:`app.loop`).
+
+    Args:
+        source: ``capture(index) -> frames or None``, ``estimate(frames, t) -> Pose or
+            None`` and ``ended`` (bool): a take replay, the studio, live cameras.
+        clock: ``now()`` and ``sleep_until(t)`` (``RealClock`` live, ``ManualClock`` in
+            tests); nothing here reads the wall clock.
+        fps: the clock's rate (15, the original system's).
+        frames: stop after this many frame slots (None: until the source ends).
+    Returns:
+        the loop's :class:`~app.loop.LoopStats` (frames, dropped, timings).
+    """
+    from app.loop import Loop
+
+    def capture(state):
+        return source.capture(state.index)
+
+    def engine(state):
+        state.pose = None if state.frames is None else source.estimate(state.frames, state.t)
+
+    def outputs(state):
+        if state.pose is not None:
+            sender.send(state.pose)
+
+    loop = Loop(fps, clock, capture, engine=engine, outputs=outputs, realtime=realtime)
+    return loop.run(frames=frames, until=lambda: source.ended)

@@ -1,0 +1,199 @@
+"""VMC streaming over loopback UDP: addresses, bone names, bundle sizes, one rotation."""
+
+from __future__ import annotations
+
+import socket
+import sys
+
+import numpy as np
+import pytest
+from pythonosc import dispatcher, osc_server
+from pythonosc.osc_bundle import OscBundle
+from test_retarget import t_pose
+from test_retarget_truth import truth_recording
+
+from app.commands.stream import ReplaySource
+from app.loop import ManualClock
+from app.vmc import MAX_BYTES, VmcSender, pack, parse_target, run_stream, unity_rotation
+from mocap.body import Body
+from mocap.pose import J, Pose, PoseWriter, Recording
+from mocap.retarget import BONES, Skeleton
+
+# Unity's HumanBodyBones (the body part; fingers, eyes, jaw, toes left out)
+HUMAN_BODY_BONES = {
+    "Hips", "LeftUpperLeg", "RightUpperLeg", "LeftLowerLeg", "RightLowerLeg", "LeftFoot",
+    "RightFoot", "Spine", "Chest", "UpperChest", "Neck", "Head", "LeftShoulder",
+    "RightShoulder", "LeftUpperArm", "RightUpperArm", "LeftLowerArm", "RightLowerArm",
+    "LeftHand", "RightHand", "LeftToes", "RightToes",
+}  # fmt: skip
+ADDRESSES = {"/VMC/Ext/Root/Pos", "/VMC/Ext/Bone/Pos", "/VMC/Ext/OK", "/VMC/Ext/T"}
+BODY = Body.default()
+
+
+@pytest.fixture
+def kickcap(monkeypatch):
+    """``app.cli.main`` with only export and stream registered, so that another
+    command's work in progress cannot break these tests."""
+    import app.cli
+
+    monkeypatch.setattr(app.cli, "_command_modules", lambda: ["export", "stream"])
+    return app.cli.main
+
+
+@pytest.fixture
+def receiver():
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(2.0)
+    try:
+        yield sock
+    finally:
+        sock.close()
+
+
+def drain(sock: socket.socket) -> list[bytes]:
+    out = []
+    sock.settimeout(0.3)
+    try:
+        while True:
+            out.append(sock.recv(65536))
+    except TimeoutError:
+        return out
+
+
+def messages(datagrams: list[bytes]) -> list:
+    out = []
+    for d in datagrams:
+        assert OscBundle.dgram_is_bundle(d)
+        out += [m for m in OscBundle(d)]
+    return out
+
+
+def recording(positions: np.ndarray, fps: float = 15) -> Recording:
+    poses = [Pose(p, np.isfinite(p).all(axis=1).astype(float), t=f / fps, frame=f)
+             for f, p in enumerate(positions)]
+    return Recording({"fps": fps}, poses)
+
+
+def test_stream_over_loopback_at_the_15fps_clock(receiver):
+    port = receiver.getsockname()[1]
+    sender = VmcSender.udp(Skeleton.from_body(BODY), "127.0.0.1", port)
+    clock = ManualClock()
+    sent_at = []
+    send = sender.send
+    sender.send = lambda pose: (sent_at.append(clock.now()), send(pose))[1]
+    truth = truth_recording(BODY, 6, seed=4)
+    truth[3] = np.nan  # a frame with nobody seen
+    stats = run_stream(ReplaySource(recording(truth), 15), sender, clock, fps=15)
+    sender.close()
+    assert stats.frames == 7 and sender.frames == 6  # the 7th slot finds the end
+    assert np.allclose(sent_at, np.arange(6) / 15)
+    datagrams = drain(receiver)
+    assert len(datagrams) == sender.bundles and sender.bundles >= 12
+    assert max(len(d) for d in datagrams) <= MAX_BYTES < 1500
+    msgs = messages(datagrams)
+    assert {m.address for m in msgs} == ADDRESSES
+    bones = [m.params[0] for m in msgs if m.address == "/VMC/Ext/Bone/Pos"]
+    assert bones == list(BONES) * 6
+    assert set(bones) <= HUMAN_BODY_BONES
+    times = [m.params[0] for m in msgs if m.address == "/VMC/Ext/T"]
+    assert np.allclose(times, np.arange(6) / 15)
+    ok = [m.params for m in msgs if m.address == "/VMC/Ext/OK"]
+    assert [o[3] for o in ok] == [1, 1, 1, 0, 1, 1]
+    for m in msgs:
+        if m.address.endswith("/Pos"):
+            assert len(m.params) == 8 and isinstance(m.params[0], str)
+            q = np.array(m.params[4:])
+            assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_one_rotation_against_a_hand_computed_value():
+    """Left forearm bent 90 degrees forward from the T-pose, the body turned to face
+    kickcap +X. By hand: kickcap +X, +Y, +Z are Unity +X, +Z, +Y. Facing +Y -> +X is a
+    yaw of -90 degrees about kickcap +Z: in Unity +90 degrees about +Y (forward +Z turns
+    to +X, left-handed), q = (0, sin 45, 0, cos 45). The forearm's local rotation takes
+    -X (rest, pointing left) to forward: kickcap +Y, Unity +Z, again +90 degrees about
+    Unity +Y. The Hips sit at the mid-hip, Unity (x, z, y)."""
+    p = t_pose(facing_deg=-90.0, at=(0.3, -0.2))  # facing +X; the left side is at +Y
+    p[J["l_hand"]] = p[J["l_elbow"]] + [BODY.forearm, 0, 0]  # forearm forward (+X)
+    sk = Skeleton.from_body(BODY)
+    sent = []
+    sender = VmcSender(sk, client=type("C", (), {"send": lambda self, b: sent.append(b)})())
+    sender.send(Pose(p, np.ones(14), t=0.0))
+    bone = {m.params[0]: m.params[1:] for b in sent for m in b
+            if m.address == "/VMC/Ext/Bone/Pos"}
+    h = np.sqrt(0.5)
+    assert np.allclose(bone["Hips"][3:], [0, h, 0, h], atol=1e-6)
+    assert np.allclose(bone["Hips"][:3], [0.3, 1.0, -0.2], atol=1e-6)
+    assert np.allclose(bone["LeftLowerArm"][3:], [0, h, 0, h], atol=1e-6)
+    assert np.allclose(bone["LeftUpperArm"][3:], [0, 0, 0, 1], atol=1e-6)
+    # the same conversion, by the quaternion rule (x, y, z, w) -> (-x, -z, -y, w)
+    rz = np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]])  # -90 degrees about kickcap z
+    assert np.allclose(unity_rotation(rz), [0, h, 0, h])
+
+
+def test_python_osc_server_reads_every_message(receiver):
+    got = []
+    disp = dispatcher.Dispatcher()
+    disp.map("/VMC/Ext/*", lambda address, *args: got.append((address, args)))
+    server = osc_server.BlockingOSCUDPServer(("127.0.0.1", 0), disp)
+    server.timeout = 1.0
+    try:
+        sender = VmcSender.udp(Skeleton.from_body(BODY), *server.server_address)
+        bundles = sender.send(Pose(t_pose(), np.ones(14), t=0.5))
+        for _ in bundles:
+            server.handle_request()
+        sender.close()
+    finally:
+        server.server_close()
+    assert [a for a, _ in got].count("/VMC/Ext/Bone/Pos") == len(BONES)
+    assert ("/VMC/Ext/T", (0.5,)) in got and ("/VMC/Ext/OK", (1, 3, 0, 1)) in got
+
+
+def test_pack_keeps_order_and_size():
+    sk = Skeleton.from_body(BODY)
+    from app.vmc import frame_messages
+
+    msgs = frame_messages(sk, np.zeros(3), np.tile(np.eye(3), (19, 1, 1)), 0.0, True)
+    for limit in (200, 600, MAX_BYTES):
+        bundles = pack(msgs, limit)
+        assert all(b.size <= limit for b in bundles)
+        assert [m.dgram for b in bundles for m in b] == [m.dgram for m in msgs]
+    with pytest.raises(ValueError, match="cannot fit"):
+        pack(msgs, 60)
+
+
+def test_parse_target():
+    assert parse_target("10.0.0.2:39540") == ("10.0.0.2", 39540)
+    assert parse_target(":9000") == ("127.0.0.1", 9000)
+    assert parse_target("localhost") == ("localhost", 39539)
+    with pytest.raises(ValueError, match="--vmc"):
+        parse_target("host:port")
+
+
+def test_stream_command_replays_a_take(kickcap, tmp_path, receiver):
+    take = tmp_path / "take"
+    with PoseWriter(take / "truth.jsonl", fps=15) as out:
+        for f, p in enumerate(truth_recording(BODY, 3, seed=9)):
+            out.write(Pose(p, np.ones(14), t=f / 15, frame=f))
+    port = receiver.getsockname()[1]
+    argv = ["stream", "--vmc", f"127.0.0.1:{port}", "--source", "take", str(take)]
+    assert kickcap(argv) == 0
+    msgs = messages(drain(receiver))
+    assert [m.params[0] for m in msgs if m.address == "/VMC/Ext/T"] == pytest.approx(
+        [0, 1 / 15, 2 / 15])
+
+
+def test_stream_errors_are_clear(kickcap, tmp_path, capsys, monkeypatch):
+    assert kickcap(["stream", "--source", "take", str(tmp_path)]) == 1
+    assert "truth.jsonl" in capsys.readouterr().err
+    assert kickcap(["stream", "--source", "webcam"]) == 1
+    assert "expected one of" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "app.studio", None)  # not importable
+    assert kickcap(["stream", "--source", "studio"]) == 1
+    assert "virtual studio" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "app.capture", None)
+    rig = tmp_path / "rig.yaml"
+    rig.write_text("fps: 15\ncameras: []\n")
+    assert kickcap(["stream", "--source", "rig", str(rig)]) == 1
+    assert "live capture" in capsys.readouterr().err
