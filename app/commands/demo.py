@@ -1,43 +1,165 @@
-"""``kickcap demo``: the main job on the built-in virtual studio.
+"""``kickcap demo``: the main job on the built-in virtual studio (what ``make demo`` runs).
 
-Until the studio, engine and physics exist, it runs the end-to-end slice that does:
-load the studio rig, project a standing person's landmarks into every camera, add
-0.5 px noise and triangulate them back, and report the 3D error.
+The studio's actor performs a program of motion-capture clips that includes kicks, in
+front of the six virtual cameras; the engine sees only the camera images (and the rig);
+the avatar built from its poses kicks the ball in the physics world, on the 15 fps
+clock. Writes ``out/demo.mp4``, ``out/demo.png``, ``out/demo.json`` and
+``out/demo_poses.jsonl``, and prints a summary including the engine's error against the
+studio's truth (which only the scoring sees).
 """
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
-from mocap.body import Body
-from mocap.rig import Rig
-
-DEFAULT_RIG = "configs/studio.yaml"
+DEFAULT_PROGRAM = "kick,punch,kick,walk:3,kick"
+DEFAULT_SECONDS = 16.0
 
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="run the main job on the built-in virtual studio")
-    p.add_argument("--rig", default=DEFAULT_RIG)
+    p.add_argument("--rig", default="configs/studio.yaml", help="rig (default: %(default)s)")
+    p.add_argument("--program", default=DEFAULT_PROGRAM, help="clips (default: %(default)s)")
+    p.add_argument("--seconds", type=float, default=DEFAULT_SECONDS)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out", help="output folder (default: %(default)s)")
+    p.add_argument("--window", action="store_true", help="show a window as it runs")
+    p.add_argument("--offline", action="store_true",
+                   help="process every frame, however slow (no real-time clock)")
+    p.add_argument("--size", default="960x540", help="scene picture size (default 960x540)")
     p.set_defaults(func=run)
 
 
+def score(poses, truths) -> dict:
+    """Engine error against the studio truth: per landmark group, median and p95 mm."""
+    from mocap.metrics import landmark_errors
+    from mocap.pose import JOINTS
+
+    est = np.stack([p.positions for p in poses])
+    gt = np.stack([t.positions for t in truths])[: len(est)]
+    err = landmark_errors(est, gt)
+    groups = {
+        "head": ["head"], "hands": ["l_hand", "r_hand"], "feet": ["l_foot", "r_foot"],
+        "elbows": ["l_elbow", "r_elbow"], "knees": ["l_knee", "r_knee"],
+        "trunk": ["torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"],
+    }
+    out = {}
+    for g, names in groups.items():
+        e = err[:, [JOINTS.index(n) for n in names]].ravel()
+        ok = e[np.isfinite(e)]
+        out[g] = {
+            "median_mm": round(float(np.median(ok)), 1) if len(ok) else None,
+            "p95_mm": round(float(np.percentile(ok, 95)), 1) if len(ok) else None,
+            "estimated": round(float(np.isfinite(e).mean()), 3),
+        }
+    return out
+
+
 def run(args) -> int:
+    import cv2
+
+    from app.loop import Loop, ManualClock, RealClock
+    from app.render.scene import SceneRenderer
+    from app.session import Session
+    from app.studio import Studio
+    from mocap.body import Body
+    from mocap.engine import Engine
+    from mocap.pose import PoseWriter
+    from mocap.rig import Rig
+    from physics.config import PhysicsConfig
+    from physics.world import World
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    w, h = (int(v) for v in args.size.lower().split("x"))
     rig = Rig.load(args.rig)
     body = Body.default()
-    rng = np.random.default_rng(args.seed)
-    pts = np.array(
-        [
-            [0.0, 0.0, body.height],
-            [0.0, 0.0, body.torso_height],
-            [-body.shoulder_width / 2, 0.0, body.shoulder_z],
-            [body.shoulder_width / 2, 0.0, body.shoulder_z],
-        ]
-    )
-    px = rig.project(pts) + rng.normal(0.0, 0.5, size=(len(rig), len(pts), 2))
-    est, err = rig.triangulate(px)
-    e_mm = 1000 * np.linalg.norm(est - pts, axis=1)
-    print(f"kickcap demo (foundation slice): rig {args.rig}, {len(rig)} cameras")
-    print(f"  4 landmarks of a standing {body.height:.2f} m person, 0.5 px noise:")
-    print(f"  triangulation error {e_mm.mean():.2f} mm mean, reprojection {np.mean(err):.2f} px")
+    studio = Studio(rig, body, program=args.program, seed=args.seed)
+    engine = Engine(rig, body, studio.backgrounds())
+    config = PhysicsConfig.load()
+    if config.time.frame_fps != rig.fps:
+        raise ValueError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
+                         f"{config.time.frame_fps:g}")
+    world = World(config, body)
+    renderer = SceneRenderer(size=(w, h))
+    n_frames = int(round(args.seconds * rig.fps))
+    video = None
+    window = None
+    poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo")
+
+    def sink(picture, pose):
+        nonlocal video
+        poses_out.write(pose)
+        if picture is None:
+            return
+        if video is None:
+            video = cv2.VideoWriter(str(out / "demo.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
+                                    rig.fps, (picture.shape[1], picture.shape[0]))
+        video.write(picture)
+        if window is not None:
+            window.show(picture)
+
+    if args.window:
+        from app.window import Window
+
+        window = Window("kickcap demo")
+    clock = ManualClock() if args.offline else RealClock()
+
+    def loop_factory(fps, **stages):
+        return Loop(fps, clock, realtime=not args.offline, **stages)
+
+    session = Session(loop_factory, studio.render, engine, world, renderer,
+                      truth=lambda: studio.truth, sinks=[sink], fps=rig.fps)
+    try:
+        stats = session.run(frames=n_frames,
+                            until=(lambda: window.closed) if window is not None else None)
+    finally:
+        poses_out.close()
+        if video is not None:
+            video.release()
+        if window is not None:
+            window.close()
+        world.close()
+    log = session.log
+    pic = log.best_picture if log.best_picture is not None else log.last_picture
+    if pic is not None:
+        cv2.imwrite(str(out / "demo.png"), pic)
+    summary = {
+        **stats.summary(),
+        "budget_ms": round(1000 / rig.fps, 1),
+        "seconds": args.seconds,
+        "program": args.program,
+        "kicks": log.kicks,
+        "goals": sum(e["type"] == "goal" for e in log.events),
+        "events": log.events,
+        "ball_speeds": [round(float(np.linalg.norm(k["ball_velocity"])), 2) for k in log.kicks],
+        "lost_frames": log.lost,
+        "engine_error": score(log.poses, log.truths),
+        "outputs": {k: str(out / f) for k, f in (("video", "demo.mp4"), ("picture", "demo.png"),
+                                                   ("poses", "demo_poses.jsonl"))},
+    }
+    (out / "demo.json").write_text(json.dumps(summary, indent=1))
+    _print(summary)
     return 0
+
+
+def _print(s: dict) -> None:
+    print(f"kickcap demo: {s['frames']} frames processed, {s['dropped']} dropped, "
+          f"{s['fps']:.1f} fps against the 15 fps clock "
+          f"(frame {s['frame_ms_mean']:.1f} ms mean, {s['frame_ms_p95']:.1f} ms p95, "
+          f"budget {s['budget_ms']} ms)")
+    print("  stages (ms, mean): " + ", ".join(f"{k} {v:.1f}" for k, v in s["stages_ms"].items()))
+    print(f"  kicks: {len(s['kicks'])}" + (
+        "  ball speeds " + ", ".join(f"{v:.1f}" for v in s["ball_speeds"]) + " m/s"
+        if s["kicks"] else "") + f"   goals: {s['goals']}")
+    print("  engine error vs studio truth (median / p95 mm, share estimated):")
+    for g, e in s["engine_error"].items():
+        if e["median_mm"] is None:
+            print(f"    {g:7s} not estimated")
+        else:
+            print(f"    {g:7s} {e['median_mm']:6.1f} / {e['p95_mm']:6.1f}  {e['estimated']:.0%}")
+    print(f"  wrote {s['outputs']['video']}, {s['outputs']['picture']}, out/demo.json, "
+          f"{s['outputs']['poses']}")

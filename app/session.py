@@ -1,0 +1,146 @@
+"""One capture-to-physics session on the 15 fps loop: what ``demo`` and ``play`` run.
+
+The stages (see :mod:`app.loop` for the order and hooks):
+
+- capture: a source's frames for the frame slot (the studio renders exactly that
+  slot, so a dropped slot is skipped there too; live cameras hand over their newest);
+- engine: :class:`mocap.engine.Engine` -> Pose (it sees only images and the rig);
+- physics: :class:`physics.world.World` steps 16 x 240 Hz with the avatar on the pose;
+- render: the pitch picture with a HUD and a strip of the camera views with their
+  silhouettes and features drawn;
+- outputs: the video, the pose recording, the window.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from app.loop import Loop
+from app.overlay import draw_view
+from mocap.engine import Engine
+from mocap.pose import Pose
+
+
+@dataclass
+class SessionLog:
+    """What a session produced, frame by frame."""
+
+    poses: list[Pose] = field(default_factory=list)
+    truths: list[Pose] = field(default_factory=list)
+    kicks: list[dict] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    lost: int = 0
+    stopped_cameras: set = field(default_factory=set)
+    best_picture: np.ndarray | None = None
+    last_picture: np.ndarray | None = None
+
+
+def camera_strip(frames: dict, records: dict, width: int) -> np.ndarray:
+    """The camera views side by side, each with its silhouette contour and features."""
+    tiles = []
+    for name, img in frames.items():
+        if img is None:
+            tile = np.zeros((240, 320, 3), np.uint8)
+            cv2.putText(tile, f"{name}: no frame", (10, 120), cv2.FONT_HERSHEY_SIMPLEX, 0.7,
+                        (0, 0, 255), 2)
+        else:
+            rec = records.get(name)
+            tile = draw_view(img, rec) if rec is not None else img
+        tiles.append(cv2.resize(tile, (320, 240), interpolation=cv2.INTER_AREA))
+    strip = np.hstack(tiles)
+    h = int(round(strip.shape[0] * width / strip.shape[1]))
+    return cv2.resize(strip, (width, h), interpolation=cv2.INTER_AREA)
+
+
+def hud(img: np.ndarray, lines: list[str]) -> None:
+    """Text lines at the top left, on a darkened band, in place."""
+    font, scale = cv2.FONT_HERSHEY_SIMPLEX, 0.55
+    width = max(cv2.getTextSize(t, font, scale, 1)[0][0] for t in lines) + 16
+    band = img[: 10 + 22 * len(lines), :width]
+    band[:] = (band * 0.4).astype(np.uint8)
+    for i, t in enumerate(lines):
+        cv2.putText(img, t, (8, 24 + 22 * i), font, scale, (255, 255, 255), 1, cv2.LINE_AA)
+
+
+class Session:
+    """Wires a frame source, the engine, the physics world and the scene renderer onto a
+    :class:`~app.loop.Loop`.
+
+    Args:
+        source: ``(frame_index) -> {camera: image or None}``.
+        engine: the pose engine. world: a ``physics.world.World``.
+        renderer: a scene renderer with ``render(state) -> BGR image`` (or None: no
+            pictures). truth: optional ``() -> Pose`` of the frame just captured (the
+            studio's ground truth, for scoring only; the engine never sees it).
+        sinks: called with ``(picture, pose)`` after each rendered frame.
+    """
+
+    def __init__(self, loop_factory: Callable[..., Loop], source, engine: Engine, world,
+                 renderer=None, truth=None, sinks=(), fps: int = 15) -> None:
+        self.source, self.engine, self.world = source, engine, world
+        self.renderer, self.truth, self.sinks = renderer, truth, list(sinks)
+        self.log = SessionLog()
+        self._last_kick_speed = None
+        self._best_kick_speed = -1.0
+        self.loop = loop_factory(fps, capture=self._capture, engine=self._engine,
+                                 physics=self._physics, render=self._render,
+                                 outputs=self._outputs)
+
+    # --- stages -------------------------------------------------------------------
+
+    def _capture(self, state):
+        frames = self.source(state.index)
+        if self.truth is not None:
+            self.log.truths.append(self.truth())
+        return frames
+
+    def _engine(self, state) -> None:
+        state.pose = self.engine.process(state.frames, t=state.t)
+        self.log.poses.append(state.pose)
+        self.log.lost += self.engine.diagnostics.lost
+
+    def _physics(self, state) -> None:
+        events = self.world.step_frame(state.pose)
+        state.events = events
+        for e in events:
+            js = e.to_json()
+            self.log.events.append(js)
+            if e.type == "kick":
+                self.log.kicks.append(js)
+                speed = float(np.linalg.norm(e.data["ball_velocity"]))
+                self._last_kick_speed = speed
+
+    def _render(self, state) -> None:
+        if self.renderer is None:
+            return
+        pic = self.renderer.render(self.world.state())
+        strip = camera_strip(state.frames, self.engine.diagnostics.records, pic.shape[1])
+        stats = self.loop.stats
+        fps = stats.frames / max(state.t, 1e-9) if state.t > 0 else float("nan")
+        stage = "  ".join(f"{k} {np.mean(v[-15:]):.0f}" for k, v in stats.stage_ms.items() if v)
+        ball = self.world.state().ball
+        lines = [
+            f"t {state.t:5.1f} s   fps {fps:4.1f} / {self.loop.fps}   dropped {stats.dropped}",
+            f"ms: {stage}",
+            f"kicks {len(self.log.kicks)}   last kick ball speed "
+            + (f"{self._last_kick_speed:.1f} m/s" if self._last_kick_speed else "-")
+            + f"   ball {np.linalg.norm(ball.velocity):.1f} m/s",
+        ]
+        hud(pic, lines)
+        state.picture = np.vstack([pic, strip])
+        self.log.last_picture = state.picture
+        speed = float(np.linalg.norm(ball.velocity))
+        if self.log.kicks and speed > self._best_kick_speed and speed > 1.0:
+            self._best_kick_speed = speed
+            self.log.best_picture = state.picture
+
+    def _outputs(self, state) -> None:
+        for sink in self.sinks:
+            sink(state.picture, state.pose)
+
+    def run(self, frames: int | None = None, until=None):
+        return self.loop.run(frames=frames, until=until)
