@@ -61,13 +61,19 @@ def hand_candidates(
 
     Each blob away from the head gives both ends of its long axis.
     """
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(skin, connectivity=8)
+    box = cv2.boundingRect(cv2.findNonZero(skin)) if skin.any() else None
+    if box is None:
+        return np.zeros((0, 2))
+    bx, by, bw, bh = box
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(
+        skin[by : by + bh, bx : bx + bw], connectivity=8)
     out = []
     for k in range(1, n):
         if stats[k, cv2.CC_STAT_AREA] < params.min_area:
             continue
-        ys, xs = np.nonzero(labels == k)
-        pts = np.stack([xs, ys], axis=1).astype(np.float64)
+        x, y, w, h = stats[k, :4]
+        ys, xs = np.nonzero(labels[y : y + h, x : x + w] == k)
+        pts = np.stack([xs + x + bx, ys + y + by], axis=1).astype(np.float64)
         if head is not None and np.all(np.isfinite(head)):
             if np.min(np.linalg.norm(pts - head, axis=1)) < params.head_radius * height_px:
                 continue

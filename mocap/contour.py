@@ -42,8 +42,23 @@ def region_centroid(mask: np.ndarray) -> tuple[np.ndarray, float]:
     return np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]]), float(m["m00"])
 
 
-def trace_contour(mask: np.ndarray) -> Contour | None:
-    """Trace the region's outer contour clockwise from S; None for an empty mask."""
+def trace_contour(mask: np.ndarray, box: tuple[int, int, int, int] | None = None
+                  ) -> Contour | None:
+    """Trace the region's outer contour clockwise from S; None for an empty mask.
+
+    ``box`` ``(x0, y0, x1, y1)``, when given, must contain the whole region: only it is
+    examined (faster); the result is in full-image pixels all the same.
+    """
+    if box is not None:
+        x0, y0, x1, y1 = box
+        h, w = mask.shape
+        x0, y0, x1, y1 = max(0, x0 - 2), max(0, y0 - 2), min(w, x1 + 2), min(h, y1 + 2)
+        c = trace_contour(mask[y0:y1, x0:x1])
+        if c is None:
+            return None
+        off = np.array([x0, y0], dtype=np.float64)
+        return Contour(points=c.points + off, centroid=c.centroid + off, start=c.start + off,
+                       area=c.area)
     g, area = region_centroid(mask)
     if area == 0:
         return None

@@ -196,7 +196,10 @@ def largest_component(mask: np.ndarray, min_area: float = 0.0) -> np.ndarray:
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     if stats[k, cv2.CC_STAT_AREA] < min_area * mask.size:
         return out
-    out[labels == k] = 255
+    if n == 2:  # one region only: it is the mask
+        return mask
+    x, y, w, h = stats[k, :4]
+    out[y : y + h, x : x + w] = (labels[y : y + h, x : x + w] == k).view(np.uint8) * 255
     return out
 
 

@@ -25,7 +25,7 @@ from mocap.contour import (
     trace_contour,
 )
 from mocap.silhouette import Background, SilhouetteParams, SilhouetteTracker, bounding_box
-from mocap.top import principal_axis, remove_arms
+from mocap.top import OPEN_ITERATIONS, principal_axis, remove_arms
 
 SIDE_FEATURES = ("head", "l_hand", "r_hand", "l_foot", "r_foot")
 TOP_FEATURES = ("l_hand", "r_hand")
@@ -158,7 +158,8 @@ class ViewAnalyzer:
         mask = self.silhouettes(image)
         rec = ViewRecord(camera=self.camera, role=self.role, mask=mask)
         t1 = time.perf_counter()
-        contour = trace_contour(mask)
+        box = bounding_box(mask)
+        contour = trace_contour(mask, box) if box is not None else None
         t2 = time.perf_counter()
         rec.timings = {"silhouette": t1 - t0, "contour": t2 - t1}
         if contour is None or len(contour) < 40:
@@ -168,10 +169,15 @@ class ViewAnalyzer:
         rec.centroid, rec.start, rec.area = contour.centroid, contour.start, contour.area
         rec.contour = contour.points
         if self.role == "top":
-            rec.core = remove_arms(mask)
-            g, axis, _ = principal_axis(rec.core)
+            x0, y0, x1, y1 = box
+            pad = 2 + OPEN_ITERATIONS
+            x0, y0 = max(0, x0 - pad), max(0, y0 - pad)
+            core = remove_arms(mask[y0 : y1 + pad, x0 : x1 + pad])
+            rec.core = np.zeros_like(mask)
+            rec.core[y0 : y0 + core.shape[0], x0 : x0 + core.shape[1]] = core
+            g, axis, _ = principal_axis(core)
             if np.all(np.isfinite(g)):
-                rec.core_centroid, rec.axis = g, axis
+                rec.core_centroid, rec.axis = g + [x0, y0], axis
             idx = curvature_maxima(contour, self.params)
             names = TOP_FEATURES
         else:
@@ -187,7 +193,6 @@ class ViewAnalyzer:
         n = len(contour)
         self.previous = {k: v / n for k, v in assigned.items()}
         if self.role == "side":
-            box = bounding_box(mask)
             skin = skin_mask(image, mask, box, self.skin)
             height = float(np.ptp(contour.points[:, 1]))
             rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height,

@@ -1,0 +1,53 @@
+"""When the ball goes back to its resting point (a hook; ``reset`` in the config).
+
+- after a goal, ``reset.after_goal_s`` later;
+- after it goes out of play, ``reset.after_out_s`` later;
+- when it has been at rest more than ``reset.reach`` from its resting point for
+  ``reset.after_rest_s`` (the person cannot fetch it from the studio; 0 disables);
+- on demand: :meth:`physics.world.World.reset_ball`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from physics.hooks import Hook
+
+if TYPE_CHECKING:
+    from physics.events import Event
+    from physics.world import World
+
+
+class ResetRules(Hook):
+    def __init__(self) -> None:
+        self.due: float | None = None
+        self._still_since: float | None = None
+
+    def on_event(self, world: World, event: Event) -> None:
+        cfg = world.config.reset
+        if event.type == "goal":
+            self.due = event.t + cfg.after_goal_s
+        elif event.type == "out":
+            self.due = event.t + cfg.after_out_s
+
+    def after_substep(self, world: World, k: int) -> None:
+        cfg = world.config.reset
+        if self.due is not None and world.t >= self.due - 1e-9:
+            self.due = None
+            self._still_since = None
+            world.reset_ball()
+            return
+        if cfg.after_rest_s <= 0 or self.due is not None:
+            return
+        b = world.ball
+        away = np.hypot(*(b.position[:2] - world.ball_rest)) > cfg.reach
+        if away and b.speed < world.config.events.rest_speed:
+            if self._still_since is None:
+                self._still_since = world.t
+            elif world.t - self._still_since >= cfg.after_rest_s - 1e-9:
+                self._still_since = None
+                world.reset_ball()
+        else:
+            self._still_since = None

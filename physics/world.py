@@ -1,0 +1,240 @@
+"""The PyBullet world: pitch, goal, ball and avatar, stepped one pose frame at a time.
+
+Use (the 15 fps loop, ``kickcap replay``)::
+
+    world = World(PhysicsConfig.load(), Body.load(...))   # DIRECT, deterministic
+    world.reset_ball((x, y))                               # optional: where it rests
+    for pose in poses:                                     # one Pose per 15 fps frame
+        events = world.step_frame(pose)                    # 16 fixed 240 Hz steps
+        frame = renderer.render(world.state())
+    world.close()
+
+``step_frame`` moves the avatar from the previous frame's pose to this one over the
+frame's physics steps (the first frame holds its pose), so the avatar reaches ``pose``
+at the frame's end and ``world.t`` is then the time that pose belongs to when the world
+was started at ``start_t = t_first_pose - frame_dt``. The hook order is in
+:mod:`physics.hooks`. Nothing reads the wall clock or a global random generator: the
+same poses give the same trajectory, bit for bit, on the same machine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mocap.body import Body
+from mocap.pose import JOINTS, Pose
+from physics.avatar import GROUP_AVATAR, GROUP_BALL, GROUP_STATIC, Avatar, BoneStates
+from physics.ball import BallState, air_velocity_change, create_ball, read_ball
+from physics.bullet import pb
+from physics.config import PhysicsConfig
+from physics.events import Event, KickDetector, OutcomeDetector
+from physics.hooks import Hook
+from physics.pitch import GoalGeometry, build_static
+from physics.rules import ResetRules
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A contact of the ball with another body after a physics step.
+
+    Attributes:
+        body: the other body's pybullet id. normal_force: newtons (0 for a contact
+        the solver did not need). position: (3,) metres, on the other body.
+        normal: (3,) unit, from the other body towards the ball.
+    """
+
+    body: int
+    normal_force: float
+    position: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Everything a renderer needs about one instant (metres, seconds, world frame).
+
+    Attributes:
+        t: seconds. ball: the ball. ball_radius: metres. bones: the avatar's capsules.
+        goal: the goal's geometry. touchline_x, halfway_y: pitch lines, metres.
+        ball_in_play: False between a goal or out and the reset. resets: resets so far.
+    """
+
+    t: float
+    ball: BallState
+    ball_radius: float
+    bones: BoneStates
+    goal: GoalGeometry
+    touchline_x: float
+    halfway_y: float
+    ball_in_play: bool
+    resets: int
+
+
+class World:
+    """One deterministic physics world (its own pybullet DIRECT client).
+
+    Args:
+        config: the physics configuration (default ``configs/physics.yaml``).
+        body: the person's dimensions, for bone lengths (default ``configs/body.yaml``).
+        hooks: extra hooks, called after the built-in ones (kick, outcome, reset rules).
+        ball_rest: (x, y) metres where the ball rests and is reset to (default
+            ``ball.rest``).
+        start_t: the world clock before the first step, seconds.
+    """
+
+    def __init__(self, config: PhysicsConfig | None = None, body: Body | None = None,
+                 hooks: Iterable[Hook] = (), ball_rest: Sequence[float] | None = None,
+                 start_t: float = 0.0) -> None:
+        self.config = cfg = config or PhysicsConfig.default()
+        self.body = body or Body.default()
+        self.goal = GoalGeometry.from_config(cfg.goal)
+        rest = cfg.ball.rest if ball_rest is None else ball_rest
+        self.ball_rest = np.asarray(rest, dtype=np.float64)
+        if self.ball_rest.shape != (2,) or not np.all(np.isfinite(self.ball_rest)):
+            raise ValueError(f"ball_rest: expected finite (x, y) metres, got {ball_rest!r}")
+        self.client = c = pb.connect(pb.DIRECT)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=cfg.time.dt, numSubSteps=0, numSolverIterations=cfg.solver.iterations,
+            deterministicOverlappingPairs=1,
+            # (Bullet keeps this one per process: every World sets the same value.)
+            contactBreakingThreshold=cfg.solver.contact_breaking_threshold,
+            useSplitImpulse=int(cfg.solver.split_impulse),
+            # Split impulse for every penetration, shallow ones too: no position error is
+            # ever corrected through the velocity (which would add energy to a bounce).
+            splitImpulsePenetrationThreshold=10.0,
+            physicsClientId=c,
+        )
+        pb.setGravity(*cfg.gravity, physicsClientId=c)
+        self.parts = build_static(c, cfg, GROUP_STATIC, GROUP_BALL)
+        r = cfg.ball.radius
+        self.ball_id = create_ball(c, cfg.ball, (*self.ball_rest, r), GROUP_BALL,
+                                   GROUP_STATIC | GROUP_AVATAR)
+        self.avatar = Avatar(c, cfg, self.body, self.ball_id)
+        self.hooks: list[Hook] = [KickDetector(), OutcomeDetector(), ResetRules(), *hooks]
+        self.start_t = float(start_t)
+        self.steps = 0
+        self.t = self.start_t
+        self.ball_in_play = True
+        self.resets = 0
+        self.ball: BallState = read_ball(c, self.ball_id)
+        self.ball_before: BallState = self.ball
+        self.contacts: list[Contact] = []
+        self._events: list[Event] = []
+        self._ground = self.parts["ground"][0]
+
+    # --- the loop -----------------------------------------------------------------
+
+    def step_frame(self, pose: Pose | None) -> list[Event]:
+        """Advance one pose frame (``time.substeps`` physics steps).
+
+        Args:
+            pose: the pose the avatar reaches at the end of the frame; None (tracking
+                lost) is a pose with every landmark unknown.
+
+        Returns:
+            the events emitted during the frame, in time order.
+        """
+        positions = np.full((len(JOINTS), 3), np.nan) if pose is None else pose.positions
+        self._events = events = []
+        self.avatar.begin_frame(positions, self.ball.position)
+        for h in self.hooks:
+            h.before_step(self, pose)
+        cl, dt = self.client, self.config.time.dt
+        for k in range(self.config.time.substeps):
+            self.avatar.drive(k)
+            self._apply_air()
+            for h in self.hooks:
+                h.before_substep(self, k)
+            self.ball_before = self.ball
+            pb.stepSimulation(physicsClientId=cl)
+            self.steps += 1
+            self.t = self.start_t + self.steps * dt
+            self.ball = read_ball(cl, self.ball_id)
+            self.contacts = [
+                Contact(p[2], p[9], np.array(p[6]), np.array(p[7]))
+                for p in pb.getContactPoints(bodyA=self.ball_id, physicsClientId=cl)
+            ]
+            for h in self.hooks:
+                h.after_substep(self, k)
+        for h in self.hooks:
+            h.after_step(self, events)
+        return events
+
+    def emit(self, event: Event) -> None:
+        """Record an event of this frame and tell every hook (``on_event``)."""
+        self._events.append(event)
+        for h in self.hooks:
+            h.on_event(self, event)
+
+    def _apply_air(self) -> None:
+        b = self.ball
+        if b.speed < 1e-6:
+            return
+        airborne = b.position[2] > self.config.ball.radius + self.config.events.airborne_height
+        dv = air_velocity_change(b.velocity, b.spin, self.config.ball, self.config.time.dt,
+                                 lift=airborne)
+        v = b.velocity
+        pb.resetBaseVelocity(self.ball_id, [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]],
+                             b.spin.tolist(), physicsClientId=self.client)
+
+    # --- the ball -----------------------------------------------------------------
+
+    def reset_ball(self, xy: Sequence[float] | None = None) -> None:
+        """Put the ball at rest on the ground at ``xy`` (metres; default its resting
+        point, which ``xy`` also becomes) and back in play."""
+        if xy is not None:
+            xy = np.asarray(xy, dtype=np.float64)
+            if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+                raise ValueError(f"reset_ball: expected finite (x, y) metres, got {xy!r}")
+            self.ball_rest = xy
+        self.place_ball((*self.ball_rest, self.config.ball.radius))
+        self.resets += 1
+
+    def place_ball(self, position: Sequence[float], velocity: Sequence[float] = (0, 0, 0),
+                   spin: Sequence[float] = (0, 0, 0)) -> None:
+        """Teleport the ball (tests, a serve): position (3,) metres, velocity (3,) m/s,
+        spin (3,) rad/s, world frame. Bones it lands on lose their collisions until
+        they are clear of it; the ball is in play."""
+        cl = self.client
+        pos = [float(v) for v in position]
+        pb.resetBasePositionAndOrientation(self.ball_id, pos, [0, 0, 0, 1], physicsClientId=cl)
+        pb.resetBaseVelocity(self.ball_id, [float(v) for v in velocity],
+                             [float(v) for v in spin], physicsClientId=cl)
+        self.avatar.release(np.array(pos))
+        self.ball = self.ball_before = read_ball(cl, self.ball_id)
+        self.ball_in_play = True
+
+    def ball_on_ground(self) -> bool:
+        """The ball touched the pitch in the last physics step."""
+        return any(c.body == self._ground for c in self.contacts)
+
+    # --- reading ------------------------------------------------------------------
+
+    def state(self) -> WorldState:
+        """A snapshot for rendering (see :class:`WorldState`)."""
+        return WorldState(
+            t=self.t, ball=self.ball, ball_radius=self.config.ball.radius,
+            bones=self.avatar.states(), goal=self.goal,
+            touchline_x=self.config.pitch.touchline_x, halfway_y=self.config.pitch.halfway_y,
+            ball_in_play=self.ball_in_play, resets=self.resets,
+        )
+
+    def close(self) -> None:
+        if self.client is not None:
+            pb.disconnect(physicsClientId=self.client)
+            self.client = None
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: pybullet may be gone already
+            pass
