@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: setup test lint demo bench clean
 
-setup: $(STAMP)
+setup: $(STAMP) $(VENV)/.sysdeps
 
 # (Re)install whenever pyproject.toml is newer than the last install.
 $(STAMP): pyproject.toml
@@ -15,13 +15,22 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# Xvfb lets the tests open a real window; installed where apt-get can (CI runs as
+# root), otherwise the window test is skipped and says why.
+$(VENV)/.sysdeps: | $(STAMP)
+	@command -v Xvfb >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  { apt-get install -y -q xvfb >/dev/null 2>&1 || \
+	    { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q xvfb >/dev/null 2>&1; }; }; } || \
+	  echo "note: Xvfb is not installed; the window test will be skipped"
+	touch $@
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-test: lint
+test: lint $(VENV)/.sysdeps
 	$(BIN)/python -m pytest
 
-demo: $(STAMP)
+demo: setup
 	$(BIN)/kickcap demo
 
 bench: $(STAMP)

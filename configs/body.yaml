@@ -9,7 +9,7 @@ upper_arm: 0.29        # shoulder joint centre to elbow joint centre
 forearm: 0.44          # elbow joint centre to the hand tip (hand included)
 hand: 0.18             # wrist to the hand tip (part of forearm)
 thigh: 0.42            # hip joint centre to knee joint centre
-shank: 0.48            # knee joint centre to the toe tip (foot flat, ankle at rest)
+shank: 0.51            # knee joint centre to the toe tip (foot flat, ankle at rest)
 lower_leg: 0.42        # knee joint centre to ankle joint centre (part of shank's chain)
 foot: 0.24             # heel to toe tip
 ankle_height: 0.08     # ankle joint centre above the floor, standing
