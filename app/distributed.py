@@ -149,8 +149,12 @@ class FusionServer:
     def _fuse(self, frame: int, records: dict) -> tuple[Pose, list[str]]:
         pose = self.engine.fuse(records, t=frame / self.rig.fps)
         pose.frame = frame
-        known = pose.known
-        p = [row.tolist() if ok else None for row, ok in zip(pose.positions, known, strict=True)]
+        # the workers' hints: the engine's tracked pose (unknown landmarks held), as the
+        # in-process engine uses
+        held = self.engine.previous
+        held = pose.positions if held is None else held
+        known = np.all(np.isfinite(held), axis=1)
+        p = [row.tolist() if ok else None for row, ok in zip(held, known, strict=True)]
         self.pub.send(json.dumps({"frame": frame, "p": p}).encode())
         return pose, sorted(records)
 

@@ -27,7 +27,7 @@ def learn_backgrounds(take, samples: int = 31) -> dict[str, np.ndarray]:
     across the whole take (the person moves, the room does not)."""
     frames = list(take.frames())
     if not frames:
-        raise ValueError(f"{take.path}: the take has no frames to learn a background from")
+        raise ValueError(f"{take.dir}: the take has no frames to learn a background from")
     pick = np.linspace(0, len(frames) - 1, min(samples, len(frames))).round().astype(int)
     out = {}
     for cam in take.rig:
@@ -52,7 +52,7 @@ def run_take(
         from tqdm import tqdm
 
         frames_iter = tqdm(frames_iter, total=take.frame_count, unit="frame",
-                           desc=Path(take.path).name)
+                           desc=Path(take.dir).name)
     for i, frames in enumerate(frames_iter):
         if limit is not None and i >= limit:
             break

@@ -108,6 +108,15 @@ def circular_smooth(values: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(padded, k, mode="valid")
 
 
+def _circular_filter(values: np.ndarray, window: int, op) -> np.ndarray:
+    """Running max (``cv2.dilate``) or min (``cv2.erode``) over ``±window`` on a closed
+    contour's values, (N,) -> (N,)."""
+    v = values.astype(np.float32)
+    padded = np.concatenate([v[-window:], v, v[:window]])[None, :]
+    out = op(padded, np.ones((1, 2 * window + 1), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    return out[0, window:-window].astype(np.float64)
+
+
 def local_maxima(values: np.ndarray, window: int, prominence: float = 0.0) -> np.ndarray:
     """Indices of circular local maxima: the largest value within ``±window`` and higher
     by ``prominence`` than the lowest value on either side within that window.
@@ -121,14 +130,17 @@ def local_maxima(values: np.ndarray, window: int, prominence: float = 0.0) -> np
     if n == 0:
         return np.zeros(0, dtype=int)
     window = max(1, min(window, (n - 1) // 2))
-    idx = (np.arange(n)[:, None] + np.arange(-window, window + 1)[None, :]) % n
-    neigh = values[idx]
-    is_max = values >= neigh.max(axis=1)
+    v = values.astype(np.float32).astype(np.float64)  # the filters work in float32
+    is_max = v >= _circular_filter(v, window, cv2.dilate)
     # break plateaus: keep the first index of equal neighbours
-    is_max &= ~((values == np.roll(values, 1)) & np.roll(is_max, 1))
-    left = neigh[:, :window].min(axis=1)
-    right = neigh[:, window + 1 :].min(axis=1)
-    is_max &= (values - np.maximum(left, right)) >= prominence
+    is_max &= ~((v == np.roll(v, 1)) & np.roll(is_max, 1))
+    if prominence > 0:
+        # lowest value within the window on each side: a running min shifted by half
+        half = (window + 1) // 2
+        low = _circular_filter(v, half, cv2.erode)
+        left = np.roll(low, half)  # min over [i - 2*half, i]
+        right = np.roll(low, -half)  # min over [i, i + 2*half]
+        is_max &= (v - np.maximum(left, right)) >= prominence
     return np.flatnonzero(is_max)
 
 

@@ -17,6 +17,7 @@ analyzers' previous contour positions, the previous pose and the facing directio
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,12 +46,17 @@ class EngineParams:
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
         lost_after: frames without a head estimate before tracking is declared lost.
+        threads: threads for the per-camera analysis (1: all in the calling thread).
+        round_below: top-view elongation under which the body's direction is not
+            updated (fully trusted from ``round_below + 0.4``).
     """
 
     limb_method: str = "paper"
     hand_rule_width: float = 1.0
     max_stereo_error: float = 12.0
     lost_after: int = 3
+    threads: int = 2
+    round_below: float = 1.25
 
     def __post_init__(self) -> None:
         if self.limb_method not in LIMB_METHODS:
@@ -135,6 +141,9 @@ class Engine:
         self.missed = 0
         self.frame = 0
         self.diagnostics = Diagnostics()
+        # the views are independent (the paper ran one PC per camera): analyse them on
+        # a few threads; OpenCV and numpy release the GIL in the heavy parts
+        self._pool = ThreadPoolExecutor(self.params.threads) if self.params.threads > 1 else None
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
@@ -158,12 +167,15 @@ class Engine:
         so this could run in another process (see :mod:`app.distributed`).
         """
         hints = self._hints()
-        records = {}
-        for cam in self.rig:
-            img = frames.get(cam.name)
-            if img is not None:
-                records[cam.name] = self.analyzers[cam.name].analyze(img, hints.get(cam.name))
-        return records
+        todo = [(c.name, frames.get(c.name)) for c in self.rig if frames.get(c.name) is not None]
+
+        def one(item):
+            name, img = item
+            return name, self.analyzers[name].analyze(img, hints.get(name))
+
+        if self._pool is None:
+            return dict(map(one, todo))
+        return dict(self._pool.map(one, todo))
 
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.
@@ -241,8 +253,13 @@ class Engine:
                 for k in range(len(names)):
                     if res[k] is not None:
                         continue
-                    skin = {n: r.colour_hands for n, r in records.items()
-                            if n in cams and len(r.colour_hands)}
+                    skin = {}
+                    for n in cams:
+                        r = records[n]
+                        pts = [r.features[f] for f in names if f in r.features]
+                        pts += list(r.colour_hands)
+                        if pts:
+                            skin[n] = np.array(pts)
                     other = res[1 - k]
                     avoid_k = avoid
                     if other is not None:
@@ -265,7 +282,12 @@ class Engine:
         if top_rec is not None:
             f = fusion.facing_from_top(self.top, top_rec, body.shoulder_z, self.facing)
             if f is not None:
-                self.facing = f
+                # a rounder region (an arm across the chest survives the opening) says
+                # less about the direction: trust it in proportion to its elongation
+                w = float(np.clip((top_rec.elongation - prm.round_below) / 0.4, 0.0, 1.0))
+                blended = fusion.horizontal(self.facing + w * (f - self.facing))
+                if np.all(np.isfinite(blended)):
+                    self.facing = blended
         facing = self.facing
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
         choice = fusion.select_views(rig, mid_hip, facing, side_found)
@@ -276,11 +298,27 @@ class Engine:
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
             trunk = fusion.UP
-            if np.all(np.isfinite(head)):
-                d = head - mid_hip
-                if np.linalg.norm(d) > 0.3 and d[2] > 0:
+            mid_sh = None
+            if np.all(np.isfinite(head)) and top_rec is not None and \
+                    top_rec.core_centroid is not None:
+                # the top view's arm-free region is head and shoulders: its centroid's
+                # ray at the shoulders' height (head top - head_top_above_shoulders)
+                mid_sh = fusion.ray_plane_z(self.top, top_rec.core_centroid,
+                                            head[2] - body.head_top_above_shoulders)
+            if mid_sh is not None and not (np.all(np.isfinite(mid_sh)) and
+                                           np.linalg.norm((mid_sh - head)[:2]) < 0.2):
+                mid_sh = None  # the region is not head and shoulders (a leg kicked up)
+            if mid_sh is not None:
+                d = mid_sh - mid_hip
+                if np.linalg.norm(d) > 0.2 and d[2] > 0:
                     trunk = d / np.linalg.norm(d)
-            mid_sh = mid_hip + trunk * 2 * body.shoulder_height
+                mid_hip = mid_sh - trunk * 2 * body.shoulder_height
+            else:
+                if np.all(np.isfinite(head)):
+                    d = head - mid_hip
+                    if np.linalg.norm(d) > 0.3 and d[2] > 0:
+                        trunk = d / np.linalg.norm(d)
+                mid_sh = mid_hip + trunk * 2 * body.shoulder_height
             left = fusion.left_of(facing)
             left = left - (left @ trunk) * trunk
             left /= np.linalg.norm(left)
@@ -342,7 +380,7 @@ class Engine:
             if rec is not None and rec.found:
                 cams.append(cam)
                 masks.append(rec.mask)
-        sils = limbs.SilhouetteSet(cams, masks)
+        sils = limbs.SilhouetteSet(self.rig, [c.name for c in cams], masks)
         prev = self.previous
         for k, (joint, root, tip, f1, f2) in enumerate(LIMB_CHAINS):
             r, h = pos[JI[root]], pos[JI[tip]]
@@ -358,7 +396,7 @@ class Engine:
             if method == "ik":
                 pos[JI[joint]], c = ik, 0.5
             elif method == "paper":
-                j, ok = limbs.search_arc_paper(circle, p_prev, sils)
+                j, ok = limbs.search_arc_paper(circle, p_prev, sils, fallback=ik)
                 pos[JI[joint]], c = j, 0.8 if ok else 0.3
             else:
                 j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils)

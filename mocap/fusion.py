@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.body import Body
-from mocap.rig import Camera, Rig, closest_point_midpoint
+from mocap.rig import Camera, Rig, closest_point_midpoint, dlt_points
 from mocap.views import ViewRecord
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -170,6 +170,7 @@ def consensus_point(
     prior_radius: float = 0.5,
     reach: tuple[np.ndarray, float] | None = None,
     avoid: tuple[np.ndarray, float] | None = None,
+    rays: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> tuple[np.ndarray, float, dict[str, int]] | None:
     """Triangulate one feature from every view that reported a candidate for it,
     rejecting views whose candidates disagree (the pair-wise generalisation of the
@@ -190,6 +191,8 @@ def consensus_point(
             inner one (a hand tip cannot touch its own shoulder).
         avoid: ``(points (M, 3), radius m)``: places the point cannot be (a hand tip
             is not at either shoulder, where skin blobs also end).
+        rays: camera -> (origins (K, 3), unit directions (K, 3)) of the candidates,
+            when the caller has them already (see :func:`candidate_rays`).
     Returns:
         (point (3,), RMS reprojection error px, {camera: index of the candidate
         used}), or None.
@@ -197,14 +200,12 @@ def consensus_point(
     names = [n for n in observations if len(observations[n])]
     if len(names) < 2:
         return None
-    cams = [rig[n] for n in names]
     cand = [np.asarray(observations[n], dtype=np.float64).reshape(-1, 2) for n in names]
     view_of = np.concatenate([np.full(len(c), i) for i, c in enumerate(cand)])
     pts2d = np.concatenate(cand)
-    origins, dirs = np.empty((len(pts2d), 3)), np.empty((len(pts2d), 3))
-    for i, (c, obs) in enumerate(zip(cams, cand, strict=True)):
-        o, d = c.ray(obs)
-        origins[view_of == i], dirs[view_of == i] = o, d
+    rays = rays if rays is not None else candidate_rays(rig, observations)
+    origins = np.concatenate([rays[n][0] for n in names])
+    dirs = np.concatenate([rays[n][1] for n in names])
     ii, jj = np.triu_indices(len(pts2d), k=1)
     keep = view_of[ii] != view_of[jj]
     ii, jj = ii[keep], jj[keep]
@@ -213,8 +214,9 @@ def consensus_point(
     props = closest_point_midpoint(origins[ii], dirs[ii], origins[jj], dirs[jj])  # (P, 3)
     err = np.full((len(names), len(props)), np.inf)
     which = np.zeros((len(names), len(props)), dtype=int)
-    for v, (c, obs) in enumerate(zip(cams, cand, strict=True)):
-        e = np.linalg.norm(c.project(props)[None] - obs[:, None], axis=2)  # (K, P)
+    projected = rig.project(props, names)  # (V, P, 2)
+    for v, obs in enumerate(cand):
+        e = np.linalg.norm(projected[v][None] - obs[:, None], axis=2)  # (K, P)
         e = np.where(np.isfinite(e), e, np.inf)
         which[v] = np.argmin(e, axis=0)
         err[v] = e[which[v], np.arange(len(props))]
@@ -241,16 +243,43 @@ def consensus_point(
     score = np.where(valid, count - mean_err / (threshold * 4), -np.inf)
     best = int(np.argmax(score))
     used = {names[v]: int(which[v, best]) for v in range(len(names)) if inl[v, best]}
-    px = np.full((len(rig), 1, 2), np.nan)
-    for n, k in used.items():
-        px[rig.names.index(n), 0] = cand[names.index(n)][k]
-    point, e = rig.triangulate(px)
-    if not np.all(np.isfinite(point[0])) or (
+    point = refine_point(rig, {n: rays[n][1][k] for n, k in used.items()})
+    e = None
+    if point is not None and not (
         reach is not None and np.all(np.isfinite(reach[0]))
-        and np.linalg.norm(point[0] - reach[0]) >= reach[1]
+        and np.linalg.norm(point - reach[0]) >= reach[1]
     ):
-        point, e = props[best][None], mean_err[best : best + 1]
-    return point[0], float(e[0]), used
+        obs = np.stack([cand[names.index(n)][k] for n, k in used.items()])
+        proj = rig.project(point[None], list(used))[:, 0]
+        e = float(np.sqrt(np.mean(np.sum((proj - obs) ** 2, axis=1))))
+    if e is None:
+        point, e = props[best], float(mean_err[best])
+    return point, e, used
+
+
+def candidate_rays(rig: Rig, observations: dict[str, np.ndarray]) -> dict:
+    """camera -> (origins (K, 3), unit directions (K, 3)) of its candidate pixels (K, 2)."""
+    out = {}
+    for n, obs in observations.items():
+        if len(obs):
+            out[n] = rig[n].ray(np.asarray(obs, dtype=np.float64).reshape(-1, 2))
+    return out
+
+
+def refine_point(rig: Rig, directions: dict[str, np.ndarray]) -> np.ndarray | None:
+    """Linear triangulation (DLT) from world ray directions (3,) per camera (>= 2)."""
+    if len(directions) < 2:
+        return None
+    P, norm = [], []
+    for n, d in directions.items():
+        cam = rig[n]
+        dc = cam.R @ d
+        if dc[2] <= 1e-9:
+            return None
+        P.append(np.hstack([cam.R, cam.t[:, None]]))
+        norm.append(dc[:2] / dc[2])
+    point = dlt_points(np.stack(P), np.stack(norm)[:, None, :])[0]
+    return point if np.all(np.isfinite(point)) else None
 
 
 def consensus_pair(
@@ -278,13 +307,16 @@ def consensus_pair(
     for order in ((0, 1), (1, 0)):
         results: list = [None, None]
         remaining = {n: np.asarray(p, dtype=np.float64).reshape(-1, 2) for n, p in pools.items()}
+        rays = candidate_rays(rig, remaining)
         for k in order:
             r = consensus_point(rig, remaining, threshold, priors[k], reach=reaches[k],
-                                avoid=avoid)
+                                avoid=avoid, rays=rays)
             results[k] = r
             if r is not None:
                 remaining = {n: np.delete(p, r[2][n], axis=0) if n in r[2] else p
                              for n, p in remaining.items()}
+                rays = {n: (np.delete(o, r[2][n], axis=0), np.delete(d, r[2][n], axis=0))
+                        if n in r[2] else (o, d) for n, (o, d) in rays.items()}
         score = sum(len(r[2]) - 0.01 * r[1] for r in results if r is not None)
         if score > best_score:
             best, best_score = tuple(results), score

@@ -104,13 +104,16 @@ class SilhouetteSet:
     """The silhouettes a frame's joint candidates are tested against.
 
     Args:
-        cameras: the rig's cameras that have a silhouette this frame.
+        rig: the rig. names: its cameras that have a silhouette this frame.
         masks: their (H, W) uint8 masks, same order.
         step: masks are examined at every ``step``-th pixel (speed).
     """
 
-    def __init__(self, cameras: Sequence, masks: Sequence[np.ndarray], step: int = 2) -> None:
-        self.cameras = list(cameras)
+    def __init__(self, rig, names: Sequence[str], masks: Sequence[np.ndarray],
+                 step: int = 2) -> None:
+        self.rig = rig
+        self.names = list(names)
+        self.cameras = [rig[n] for n in names]
         self.masks = [(m[::step, ::step] > 0) for m in masks]
         self.step = step
 
@@ -120,8 +123,9 @@ class SilhouetteSet:
         A point that projects outside an image counts as inside (no evidence against).
         """
         out = np.ones((len(self.cameras), len(points)), bool)
-        for i, (cam, m) in enumerate(zip(self.cameras, self.masks, strict=True)):
-            px = cam.project(points) / self.step
+        projected = self.rig.project(points, self.names) / self.step
+        for i, m in enumerate(self.masks):
+            px = projected[i]
             h, w = m.shape
             with np.errstate(invalid="ignore"):
                 xi = np.round(px[:, 0]).astype(np.int64, copy=False)
@@ -157,15 +161,20 @@ def search_arc_paper(
     circle: LimbCircle,
     previous: np.ndarray,
     silhouettes: SilhouetteSet,
-    half_range: float = np.radians(90),
+    fallback: np.ndarray | None = None,
+    half_range: float = np.pi,
     step: float = np.radians(5),
 ) -> tuple[np.ndarray, bool]:
     """The paper's search: candidates on the arc around the previous joint; keep those
     inside *every* silhouette (arc ab); the joint is that arc's midpoint.
 
+    The paper limits the arc to a range around the previous joint (arc cd); a kick
+    swings the knee farther than that in 1/15 s, so the whole circle is searched
+    (``half_range = pi``) and the consistent arc *nearest* the previous joint taken.
+
     Returns:
         joint (3,) float64 metres world, and whether a consistent arc was found (if
-        not, the previous joint's angle is kept).
+        not: ``fallback``, e.g. the IK joint, or the previous joint's angle).
     """
     if circle.radius < 1e-4:
         return circle.center.copy(), True
@@ -174,6 +183,8 @@ def search_arc_paper(
     good = silhouettes.inside(circle.points(angles)).all(axis=0)
     mid = _arc_midpoint(angles, good, a0)
     if mid is None:
+        if fallback is not None:
+            return np.asarray(fallback, dtype=np.float64), False
         return circle.points(np.array([a0]))[0], False
     return circle.points(np.array([mid]))[0], True
 

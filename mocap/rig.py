@@ -332,9 +332,11 @@ class Rig:
 
     cameras: tuple[Camera, ...]
     fps: int = 15
+    _stack: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "cameras", tuple(self.cameras))
+        object.__setattr__(self, "_stack", {})
         names = [c.name for c in self.cameras]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -419,10 +421,38 @@ class Rig:
 
     # --- multi-view ---------------------------------------------------------------
 
-    def project(self, points: np.ndarray) -> np.ndarray:
-        """World points (N, 3) metres -> (C, N, 2) float64 distorted pixels, NaN = behind."""
+    def project(self, points: np.ndarray, names: Sequence[str] | None = None) -> np.ndarray:
+        """World points (N, 3) metres -> (C, N, 2) float64 distorted pixels, NaN = behind.
+
+        All cameras at once (or those named, in that order), in numpy: OpenCV's
+        5-coefficient model written out, equal to ``Camera.project`` (cv2) to 1e-9 px.
+        """
+        key = tuple(names) if names is not None else None
+        params = self._stack.get(key)
+        if params is None:
+            cams = self.cameras if names is None else [self[n] for n in names]
+            params = (
+                np.stack([c.R for c in cams]),
+                np.stack([c.t for c in cams]),
+                np.stack([c.K for c in cams]),
+                np.stack([c.dist for c in cams]),
+            )
+            self._stack[key] = params
+        R, t, K, dist = params
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        return np.stack([c.project(pts) for c in self.cameras])
+        xc = np.einsum("cij,nj->cni", R, pts) + t[:, None, :]  # (C, N, 3)
+        z = xc[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(z > 1e-9, xc[..., 0] / z, np.nan)
+            y = np.where(z > 1e-9, xc[..., 1] / z, np.nan)
+        k1, k2, p1, p2, k3 = (dist[:, i : i + 1] for i in range(5))
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        u = K[:, 0:1, 0] * xd + K[:, 0:1, 1] * yd + K[:, 0:1, 2]
+        v = K[:, 1:2, 1] * yd + K[:, 1:2, 2]
+        return np.stack([u, v], axis=-1)
 
     def triangulate(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """n-view linear (DLT) triangulation over whatever views saw each point.

@@ -144,7 +144,7 @@ class SilhouetteTracker:
 
     def __init__(
         self, bg: Background, params: SilhouetteParams | None = None,
-        margin: float = 0.3, min_margin: int = 24,
+        margin: float = 0.15, min_margin: int = 16,
     ) -> None:
         self.bg = bg
         self.params = params or SilhouetteParams()

@@ -45,7 +45,8 @@ class ViewRecord:
         features: feature name -> (2,) float64 pixel, only for features seen.
         hidden: names of features looked for and not found on the contour.
         core_centroid, axis: top camera only: (2,) centroid of the region without arms
-            and (2,) unit major-axis (shoulder-line) direction in the image.
+            and (2,) unit major-axis (shoulder-line) direction in the image;
+            elongation: that region's major/minor axis ratio (1 = round: no direction).
         mask: (H, W) uint8 silhouette (kept for the fusion's silhouette tests and
             for pictures; it does not need to travel when fusion runs elsewhere).
         contour: (N, 2) float64 contour points (for pictures).
@@ -64,6 +65,7 @@ class ViewRecord:
     hidden: list[str] = field(default_factory=list)
     core_centroid: np.ndarray | None = None
     axis: np.ndarray | None = None
+    elongation: float = float("nan")
     mask: np.ndarray | None = None
     contour: np.ndarray | None = None
     core: np.ndarray | None = None
@@ -175,9 +177,10 @@ class ViewAnalyzer:
             core = remove_arms(mask[y0 : y1 + pad, x0 : x1 + pad])
             rec.core = np.zeros_like(mask)
             rec.core[y0 : y0 + core.shape[0], x0 : x0 + core.shape[1]] = core
-            g, axis, _ = principal_axis(core)
+            g, axis, elongation = principal_axis(core)
             if np.all(np.isfinite(g)):
                 rec.core_centroid, rec.axis = g + [x0, y0], axis
+                rec.elongation = elongation
             idx = curvature_maxima(contour, self.params)
             names = TOP_FEATURES
         else:
@@ -192,7 +195,8 @@ class ViewAnalyzer:
                 rec.hidden.append(name)
         n = len(contour)
         self.previous = {k: v / n for k, v in assigned.items()}
-        if self.role == "side":
+        if self.role == "side" and not ("l_hand" in rec.features and "r_hand" in rec.features):
+            # a hand off the contour: look for it by colour
             skin = skin_mask(image, mask, box, self.skin)
             height = float(np.ptp(contour.points[:, 1]))
             rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height,
@@ -304,6 +308,7 @@ def record_to_wire(rec: ViewRecord) -> tuple[dict, bytes | None]:
     import cv2
 
     head = {"camera": rec.camera, "role": rec.role, "found": rec.found, "area": rec.area,
+            "elongation": rec.elongation,
             "hidden": list(rec.hidden), "timings": dict(rec.timings),
             "features": {k: [float(x) for x in v] for k, v in rec.features.items()}}
     for name in _WIRE_ARRAYS:
@@ -322,6 +327,7 @@ def record_from_wire(head: dict, png: bytes | None) -> ViewRecord:
 
     rec = ViewRecord(camera=head["camera"], role=head["role"], found=bool(head["found"]),
                      area=float(head["area"]), hidden=list(head["hidden"]),
+                     elongation=float(head.get("elongation", float("nan"))),
                      timings=dict(head["timings"]),
                      features={k: np.asarray(v, dtype=np.float64)
                                for k, v in head["features"].items()})

@@ -194,3 +194,16 @@ def test_look_at_geometry():
     with pytest.raises(RigError):
         Camera.look_at("b", "side", [0, 0, 3], [0, 0, 0], up=[0, 0, 1], fov_deg=60)
     assert copy.deepcopy(cam).name == "a"
+
+
+def test_vectorised_projection_equals_opencv():
+    rng = np.random.default_rng(11)
+    rig = random_rig(rng, n=5, distort=True)
+    pts = rng.uniform([-1, -1, 0], [1, 1, 2], size=(100, 3))
+    fast = rig.project(pts)
+    ref = np.stack([c.project(pts) for c in rig])
+    np.testing.assert_array_equal(np.isnan(fast), np.isnan(ref))
+    ok = np.isfinite(ref)
+    assert np.abs(fast[ok] - ref[ok]).max() < 1e-6
+    sub = rig.project(pts, ["c3", "c1"])
+    np.testing.assert_allclose(sub, fast[[3, 1]], equal_nan=True)

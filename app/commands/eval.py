@@ -28,7 +28,7 @@ def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False)
     """Errors of a recording (or of the engine run now) against the take's truth."""
     truth = take.truth
     if truth is None:
-        raise ValueError(f"{take.path}: no truth.jsonl to evaluate against")
+        raise ValueError(f"{take.dir}: no truth.jsonl to evaluate against")
     if poses is None:
         engine = engine_for(take, body, EngineParams(limb_method=limbs))
         est, lost = [], 0
@@ -44,7 +44,7 @@ def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False)
     ik = np.stack([ik_limbs(p, body) for p in est])
     ik_err = 1000 * np.linalg.norm(ik - gt[:, [JI[c[0]] for c in LIMB_CHAINS]], axis=2)
     result = {
-        "take": str(take.path),
+        "take": str(take.dir),
         "frames": int(len(est)),
         "lost_frames": lost,
         "limbs": limbs if poses is None else (poses.header.get("limbs") or "recording"),

@@ -1,0 +1,109 @@
+"""The whole engine on short studio sequences: images in, poses out, scored against the
+studio's truth (which the engine never sees)."""
+
+import numpy as np
+import pytest
+
+from mocap import fusion
+from mocap.body import Body
+from mocap.engine import Engine, EngineParams
+from mocap.metrics import facing_from_shoulders, landmark_errors
+from mocap.pose import JOINTS, J
+from mocap.rig import Rig
+
+
+def run_studio(program, frames, params=None, drop=None):
+    from app.studio import Studio
+
+    rig, body = Rig.load("configs/studio.yaml"), Body.default()
+    with Studio(rig, body, program=program, seed=3) as st:
+        engine = Engine(rig, body, st.backgrounds(), params)
+        est, truth, diags = [], [], []
+        for _ in range(frames):
+            imgs = st.next_frames()
+            if drop is not None:
+                imgs[drop] = None
+            est.append(engine.process(imgs).positions)
+            truth.append(st.truth.positions.copy())
+            diags.append(engine.diagnostics)
+    return np.array(est), np.array(truth), diags
+
+
+@pytest.fixture(scope="module")
+def kick():
+    return run_studio("kick", 36)
+
+
+def test_kick_start_is_tracked(kick):
+    est, truth, diags = kick
+    err = landmark_errors(est, truth)
+    med = {n: np.nanmedian(err[:, J[n]]) for n in JOINTS}
+    for n in ("head", "l_hand", "r_hand", "l_foot", "r_foot"):
+        assert med[n] < 60, (n, med[n])
+    for n in ("l_elbow", "r_elbow", "l_knee", "r_knee"):
+        assert med[n] < 120, (n, med[n])
+    assert np.isfinite(est).all(axis=2).mean() > 0.95
+    assert not any(d.lost for d in diags)
+    # the facing direction (top view's principal axis) follows the truth's
+    off = []
+    for d, g in zip(diags, truth, strict=True):
+        f = facing_from_shoulders(g)
+        true_deg = np.degrees(np.arctan2(f[1], f[0]))
+        off.append(abs((d.facing_deg - true_deg + 180) % 360 - 180))
+    assert np.median(off) < 10 and np.max(off) < 40, off
+
+
+def test_hand_in_front_of_the_torso_is_seen_by_top_and_side():
+    """The paper's test: the left hand swept from the side across the front of the torso
+    and back. While it is in front of the torso the front cameras cannot see it on the
+    contour; the top camera and the lateral (side) camera still do."""
+    est, truth, diags = run_studio("sweep", 62)
+    rig = Rig.load("configs/studio.yaml")
+    in_front = 0
+    for p, g, d in zip(est, truth, diags, strict=True):
+        f = facing_from_shoulders(g)
+        left = np.cross([0, 0, 1.0], f)
+        mid = 0.5 * (g[J["l_shoulder"]] + g[J["r_shoulder"]])
+        lateral = (g[J["l_hand"]] - mid) @ left
+        if lateral < 0.0:  # the left hand is right of the body's midline: across the torso
+            in_front += 1
+            assert np.isfinite(p[J["l_hand"]]).all()
+            assert np.linalg.norm(p[J["l_hand"]] - g[J["l_hand"]]) < 0.06
+            views = d.views["l_hand"]
+            # seen by the top camera and by a side camera that sees the body from the side
+            lateral_cams = [c.name for c in rig.by_role("side")
+                            if abs(fusion.horizontal(c.center - mid) @ f) < 0.7]
+            assert "top" in views and set(views) & set(lateral_cams), (views, lateral_cams)
+            assert d.hand_mode["l_hand"].startswith("top+side")
+    assert in_front >= 10
+
+
+def test_missing_camera_frame_is_fused_from_the_others():
+    est, truth, diags = run_studio("kick", 18, drop="h2")
+    err = landmark_errors(est, truth)
+    assert np.nanmedian(err[:, J["head"]]) < 50
+    assert "h2" not in diags[-1].records and np.isfinite(est[-1]).all()
+
+
+def test_absent_person_gives_nan_and_then_reacquires():
+    from app.studio import Studio
+
+    rig, body = Rig.load("configs/studio.yaml"), Body.default()
+    with Studio(rig, body, program="kick", seed=1) as st:
+        plates = st.backgrounds()
+        engine = Engine(rig, body, plates)
+        for _ in range(3):
+            pose = engine.process({k: v.copy() for k, v in plates.items()})
+            assert np.isnan(pose.positions).all() and engine.diagnostics.lost
+        for _ in range(4):
+            pose = engine.process(st.next_frames())
+        assert not engine.diagnostics.lost
+        assert np.linalg.norm(pose["head"] - st.truth["head"]) < 0.05
+
+
+def test_limb_methods_are_selectable_and_ik_is_the_baseline():
+    with pytest.raises(ValueError, match="limb_method"):
+        EngineParams(limb_method="magic")
+    est, truth, diags = run_studio("kick", 12, EngineParams(limb_method="ik"))
+    # the IK baseline is what the diagnostics carry as 'ik' too
+    np.testing.assert_allclose(est[-1, J["l_elbow"]], diags[-1].ik[0])
