@@ -29,7 +29,7 @@ class SkinParams:
 
     cr: tuple[int, int] = (135, 175)
     cb: tuple[int, int] = (80, 130)
-    min_y: int = 40
+    min_y: int = 80
     min_area: int = 25
     head_radius: float = 0.14
 
@@ -86,3 +86,4 @@ def hand_candidates(
         out.append(pts[np.argmin(proj)])
         out.append(pts[np.argmax(proj)])
     return np.array(out).reshape(-1, 2)
+

@@ -232,21 +232,32 @@ class Engine:
                 diag.views[name] = sorted(r[2])
             return r
 
-        def consensus(name, cams, c=1.0, reach=None):
+        def consensus(name, cams, c=1.0, reach=None, z_range=(-0.2, 2.6)):
+            """One landmark from its labelled feature in every view; when the labels
+            give nothing consistent, from all the views' Lv maxima (label-free)."""
             prior = prev[JI[name]] if prev is not None else None
             obs = {n: p[None] for n, p in observe(name, cams).items()}
-            return put(name, fusion.consensus_point(rig, obs, prm.max_stereo_error, prior,
-                                                    reach=reach), c)
+            r = fusion.consensus_point(rig, obs, prm.max_stereo_error, prior, reach=reach,
+                                       z_range=z_range)
+            if name == "head" and (r is None or len(r[2]) < 3):
+                pool = {n: records[n].maxima for n in cams if len(records[n].maxima)}
+                r2 = fusion.consensus_point(rig, pool, prm.max_stereo_error, prior,
+                                            reach=reach, z_range=z_range)
+                if r2 is not None and (r is None or len(r2[2]) > len(r[2])):
+                    r = r2
+            return put(name, r, c)
 
         def consensus_pair(names, cams, reaches, avoid=None, colour=False):
-            pools = {}
+            pools, labels = {}, {}
             for n in cams:
-                got = [records[n].features[f] for f in names if f in records[n].features]
+                got = [(records[n].features[f], k) for k, f in enumerate(names)
+                       if f in records[n].features]
                 if got:
-                    pools[n] = np.array(got)
+                    pools[n] = np.array([g[0] for g in got])
+                    labels[n] = np.array([g[1] for g in got])
             priors = tuple(prev[JI[f]] if prev is not None else None for f in names)
             res = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors,
-                                             reaches, avoid))
+                                             reaches, avoid, labels=labels))
             if colour and any(r is None for r in res):
                 # a hand off the contour (in front of the body): its skin-coloured blob
                 # ends, in the views that agree, minus the points the other hand used
@@ -292,7 +303,11 @@ class Engine:
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
         choice = fusion.select_views(rig, mid_hip, facing, side_found)
         diag.front, diag.side = choice.front, choice.side
-        consensus("head", side_found)
+        # the head top lies a trunk and a head above the pelvis (a raised hand does not)
+        head_reach = 2 * body.shoulder_height + body.head_top_above_shoulders
+        consensus("head", side_found,
+                  reach=(mid_hip, head_reach + 0.15, max(0.2, head_reach - 0.4)),
+                  z_range=(mid_hip[2] + 0.1, 2.6))
         # trunk: mid-hip from the centroids, mid-shoulder 2D above it towards the head,
         # the shoulder line's direction from the top view
         head = pos[JI["head"]]
@@ -332,7 +347,8 @@ class Engine:
                 conf[JI[n]] = c_trunk
         reach_leg = 1.15 * (body.thigh + body.shank)
         for foot in ("l_foot", "r_foot"):
-            consensus(foot, side_found, reach=(pos[JI[foot[0] + "_hip"]], reach_leg))
+            consensus(foot, side_found, reach=(pos[JI[foot[0] + "_hip"]], reach_leg),
+                      z_range=(-0.2, mid_hip[2] + 0.2))
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
                  if self.top is not None else 0.0)

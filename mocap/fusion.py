@@ -171,6 +171,8 @@ def consensus_point(
     reach: tuple[np.ndarray, float] | None = None,
     avoid: tuple[np.ndarray, float] | None = None,
     rays: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    z_range: tuple[float, float] = (-0.2, 2.6),
+    bonus: dict[str, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, float, dict[str, int]] | None:
     """Triangulate one feature from every view that reported a candidate for it,
     rejecting views whose candidates disagree (the pair-wise generalisation of the
@@ -184,8 +186,8 @@ def consensus_point(
     Args:
         observations: camera name -> (K, 2) candidate pixels in that view (K >= 1).
         threshold: reprojection error in pixels for a view to count as confirming.
-        prior: (3,) previous position; proposals farther than ``prior_radius`` metres
-            from it are considered only when nothing nearer exists.
+        prior: (3,) previous position: a proposal's score loses 0.45 per
+            ``prior_radius`` metres from it (at most 0.9, less than one more view).
         reach: ``(centre (3,), radius m[, inner radius m])``: the point must lie within
             the sphere (a hand within arm's reach of its shoulder) and outside the
             inner one (a hand tip cannot touch its own shoulder).
@@ -193,6 +195,9 @@ def consensus_point(
             is not at either shoulder, where skin blobs also end).
         rays: camera -> (origins (K, 3), unit directions (K, 3)) of the candidates,
             when the caller has them already (see :func:`candidate_rays`).
+        z_range: heights (metres) the point may have.
+        bonus: camera -> (K,) score added when that candidate confirms (its 2D label
+            names this landmark).
     Returns:
         (point (3,), RMS reprojection error px, {camera: index of the candidate
         used}), or None.
@@ -224,7 +229,7 @@ def consensus_point(
     count = inl.sum(axis=0)
     mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
     valid = np.all(np.isfinite(props), axis=1) & (count >= 2)
-    valid &= (props[:, 2] > -0.2) & (props[:, 2] < 2.6)
+    valid &= (props[:, 2] > z_range[0]) & (props[:, 2] < z_range[1])
     if reach is not None and np.all(np.isfinite(reach[0])):
         dist = np.linalg.norm(props - reach[0], axis=1)
         valid &= (dist < reach[1]) & (dist > (reach[2] if len(reach) > 2 else 0.0))
@@ -234,13 +239,20 @@ def consensus_point(
         if len(pts_avoid):
             d = np.linalg.norm(props[:, None] - pts_avoid[None], axis=2).min(axis=1)
             valid &= d > avoid[1]
-    if prior is not None and np.all(np.isfinite(prior)):
-        near = np.linalg.norm(props - prior, axis=1) < prior_radius
-        if (valid & near).any():
-            valid &= near
     if not valid.any():
         return None
-    score = np.where(valid, count - mean_err / (threshold * 4), -np.inf)
+    # more confirming views win; among proposals as well confirmed, the one nearer the
+    # previous position (a prior that only broke ties could never lock in a wrong point)
+    score = count - mean_err / (threshold * 4)
+    if bonus is not None:
+        for v, n in enumerate(names):
+            if n in bonus:
+                b = np.asarray(bonus[n], dtype=np.float64)[which[v]]
+                score = score + np.where(inl[v], b, 0.0)
+    if prior is not None and np.all(np.isfinite(prior)):
+        far = np.minimum(np.linalg.norm(props - prior, axis=1) / prior_radius, 2.0)
+        score = score - 0.45 * far
+    score = np.where(valid, score, -np.inf)
     best = int(np.argmax(score))
     used = {names[v]: int(which[v, best]) for v in range(len(names)) if inl[v, best]}
     point = refine_point(rig, {n: rays[n][1][k] for n, k in used.items()})
@@ -289,6 +301,9 @@ def consensus_pair(
     priors: tuple[np.ndarray | None, np.ndarray | None],
     reaches: tuple[tuple | None, tuple | None],
     avoid: tuple[np.ndarray, float] | None = None,
+    z_range: tuple[float, float] = (-0.2, 2.6),
+    labels: dict[str, np.ndarray] | None = None,
+    label_bonus: float = 0.25,
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -300,6 +315,9 @@ def consensus_pair(
     Args:
         pools: camera -> (K, 2) candidate pixels (either label).
         priors, reaches: per landmark (left first), as for :func:`consensus_point`.
+        labels: camera -> (K,) int, 0 or 1 where the view labelled the candidate as the
+            left or right landmark, -1 unlabelled: a confirming candidate whose label
+            agrees adds ``label_bonus`` (labels count, but less than geometry).
     Returns:
         (result_left, result_right), each as :func:`consensus_point` returns, or None.
     """
@@ -308,16 +326,26 @@ def consensus_pair(
         results: list = [None, None]
         remaining = {n: np.asarray(p, dtype=np.float64).reshape(-1, 2) for n, p in pools.items()}
         rays = candidate_rays(rig, remaining)
+        tags = {n: np.asarray(labels[n]) for n in remaining} if labels is not None else None
+        score = 0.0
         for k in order:
+            bonus = ({n: np.where(t == k, label_bonus, 0.0) for n, t in tags.items()}
+                     if tags is not None else None)
             r = consensus_point(rig, remaining, threshold, priors[k], reach=reaches[k],
-                                avoid=avoid, rays=rays)
+                                avoid=avoid, rays=rays, z_range=z_range, bonus=bonus)
             results[k] = r
             if r is not None:
+                score += len(r[2]) - 0.01 * r[1]
+                if tags is not None:
+                    score += label_bonus * sum(tags[n][i] == k for n, i in r[2].items())
                 remaining = {n: np.delete(p, r[2][n], axis=0) if n in r[2] else p
                              for n, p in remaining.items()}
                 rays = {n: (np.delete(o, r[2][n], axis=0), np.delete(d, r[2][n], axis=0))
                         if n in r[2] else (o, d) for n, (o, d) in rays.items()}
-        score = sum(len(r[2]) - 0.01 * r[1] for r in results if r is not None)
+                if tags is not None:
+                    tags = {n: np.delete(t, r[2][n]) if n in r[2] else t
+                            for n, t in tags.items()}
         if score > best_score:
             best, best_score = tuple(results), score
     return best
+
