@@ -11,6 +11,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from mocap.yamlfile import read_yaml
+
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "body.yaml"
 
 
@@ -112,15 +114,7 @@ class Body:
 
     @classmethod
     def load(cls, path: str | Path = DEFAULT_PATH) -> Body:
-        import yaml
-
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except OSError as err:
-            raise BodyError(f"{path}: cannot read body file ({err.strerror})") from None
-        except yaml.YAMLError as err:
-            raise BodyError(f"{path}: not valid YAML: {err}") from None
+        data = read_yaml(path, BodyError, "body file")
         return cls.from_dict(data, source=str(path))
 
     @classmethod

@@ -369,17 +369,9 @@ class Rig:
     @classmethod
     def load(cls, path: str | Path) -> Rig:
         """Read a rig YAML file (DESIGN section 3); errors name the file, camera, field."""
-        import yaml
+        from mocap.yamlfile import read_yaml
 
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as err:
-            raise RigError(f"{path}: cannot read rig file ({err.strerror})") from None
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as err:
-            raise RigError(f"{path}: not valid YAML: {err}") from None
+        data = read_yaml(path, RigError, "rig file")
         return cls.from_dict(data, source=str(path))
 
     def to_dict(self) -> dict:

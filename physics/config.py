@@ -16,6 +16,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, is_dataclass
 from pathlib import Path
 
+from mocap.yamlfile import read_yaml
+
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "physics.yaml"
 
 BONE_KINDS = ("head", "torso", "upper_arm", "forearm", "thigh", "shank", "foot")
@@ -214,17 +216,7 @@ class PhysicsConfig:
 
     @classmethod
     def load(cls, path: str | Path = DEFAULT_PATH) -> PhysicsConfig:
-        import yaml
-
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except OSError as err:
-            raise PhysicsConfigError(
-                f"{path}: cannot read physics config ({err.strerror})"
-            ) from None
-        except yaml.YAMLError as err:
-            raise PhysicsConfigError(f"{path}: not valid YAML: {err}") from None
+        data = read_yaml(path, PhysicsConfigError, "physics config")
         return cls.from_dict(data, source=str(path))
 
     @classmethod

@@ -24,6 +24,7 @@ import functools
 import cv2
 import numpy as np
 
+from app.render.gl import create_context
 from app.studio import shaders
 from app.studio.actor import ActorMesh
 from app.studio.projection import (
@@ -60,21 +61,6 @@ def _current(method):
             return method(self, *args, **kwargs)
 
     return wrapper
-
-
-def create_context():
-    """A headless OpenGL 3.3+ context (EGL: Mesa llvmpipe without a GPU)."""
-    try:
-        import moderngl
-    except ImportError as err:  # pragma: no cover - a dependency of the package
-        raise RuntimeError("the virtual studio needs moderngl (pip install moderngl)") from err
-    try:
-        return moderngl.create_standalone_context(backend="egl")
-    except Exception as err:  # noqa: BLE001 - EGL reports many kinds of failure
-        raise RuntimeError(
-            f"the virtual studio could not open a headless EGL OpenGL context ({err}); "
-            "it needs libEGL and an OpenGL 3.3 driver (Mesa llvmpipe will do)"
-        ) from None
 
 
 def _mat(m: np.ndarray) -> bytes:

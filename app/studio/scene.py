@@ -14,6 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from mocap.yamlfile import read_yaml
+
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "configs" / "scene.yaml"
 
 RGB = tuple[float, float, float]
@@ -112,15 +114,7 @@ class Scene:
 
     @classmethod
     def load(cls, path: str | Path = DEFAULT_PATH) -> Scene:
-        import yaml
-
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except OSError as err:
-            raise SceneError(f"{path}: cannot read scene file ({err.strerror})") from None
-        except yaml.YAMLError as err:
-            raise SceneError(f"{path}: not valid YAML: {err}") from None
+        data = read_yaml(path, SceneError, "scene file")
         return cls.from_dict(data, source=str(path))
 
     @classmethod
