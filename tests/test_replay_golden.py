@@ -16,7 +16,8 @@ from physics.replay import replay_file
 FOLDER = Path(__file__).resolve().parent.parent / "assets" / "recordings"
 EXPECTS = sorted(FOLDER.glob("*.expect.yaml"))
 TOP = {"recording", "ball", "expect"}
-KEYS = {"kicks", "kick", "goal", "out", "ball_moved_less_than", "ball_moved_more_than"}
+KEYS = {"kicks", "kick", "goal", "out", "ball_moved_less_than", "ball_moved_more_than",
+        "glitches_at_most"}
 KICK_KEYS = {"frame", "bone", "foot_speed", "exit_speed"}
 
 
@@ -63,4 +64,7 @@ def test_golden(path):
         assert s["max_ball_speed"] < 0.05
     if "ball_moved_more_than" in exp:
         assert moved > exp["ball_moved_more_than"]
-    assert not [w for w in res.warnings if "glitch" in w], res.warnings
+    # an engine's recording may hold tracking glitches (a landmark jumping faster than a
+    # body can move): the physics turns those bones' collisions off; how many is pinned
+    glitches = [w for w in res.warnings if "glitch" in w]
+    assert len(glitches) <= exp.get("glitches_at_most", 0), res.warnings
