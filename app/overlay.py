@@ -18,39 +18,49 @@ COLOURS = {  # BGR
 }
 
 
-def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "") -> np.ndarray:
-    """A copy of ``image`` (H, W, 3) uint8 BGR with the record drawn on it."""
-    out = image.copy()
+def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "", scale: float = 1.0
+              ) -> np.ndarray:
+    """``image`` (H, W, 3) uint8 BGR resized by ``scale``, with the record drawn on it."""
+    if scale != 1.0:
+        # a linear resize is ten times cheaper than INTER_AREA; at thumbnail sizes it looks
+        # the same
+        out = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
+    else:
+        out = image.copy()
+    s = scale
     if rec.role == "top" and rec.core is not None:
-        tint = out.copy()
-        tint[rec.core > 0] = (0.5 * tint[rec.core > 0] + (0, 90, 0)).astype(np.uint8)
-        out = tint
+        core = rec.core if s == 1.0 else cv2.resize(rec.core, out.shape[1::-1],
+                                                     interpolation=cv2.INTER_NEAREST)
+        out[core > 0] = (0.5 * out[core > 0] + (0, 90, 0)).astype(np.uint8)
     if rec.contour is not None:
-        cv2.polylines(out, [np.round(rec.contour).astype(np.int32)], True, (0, 255, 0), 1)
+        cv2.polylines(out, [np.round(rec.contour * s).astype(np.int32)], True, (0, 255, 0), 1)
     for p in rec.maxima:
-        cv2.circle(out, _pt(p), 4, (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.circle(out, _pt(p * s), 4, (255, 255, 255), 1, cv2.LINE_AA)
     if rec.found:
-        cv2.drawMarker(out, _pt(rec.centroid), (0, 0, 255), cv2.MARKER_CROSS, 12, 2)
-        cv2.circle(out, _pt(rec.start), 3, (255, 0, 255), -1)
+        cv2.drawMarker(out, _pt(rec.centroid * s), (0, 0, 255), cv2.MARKER_CROSS, 12, 2)
+        cv2.circle(out, _pt(rec.start * s), 3, (255, 0, 255), -1)
     if rec.axis is not None and rec.core_centroid is not None:
-        c = rec.core_centroid
+        c = rec.core_centroid * s
         for sgn in (-1, 1):
-            cv2.line(out, _pt(c), _pt(c + sgn * 120 * rec.axis), (255, 0, 255), 2, cv2.LINE_AA)
+            cv2.line(out, _pt(c), _pt(c + sgn * 120 * s * rec.axis), (255, 0, 255), 2,
+                     cv2.LINE_AA)
         normal = np.array([-rec.axis[1], rec.axis[0]])
-        cv2.line(out, _pt(c - 60 * normal), _pt(c + 60 * normal), (255, 0, 255), 1, cv2.LINE_AA)
+        cv2.line(out, _pt(c - 60 * s * normal), _pt(c + 60 * s * normal), (255, 0, 255), 1,
+                 cv2.LINE_AA)
     for p in rec.colour_hands:
-        q = _pt(p)
+        q = _pt(p * s)
         cv2.rectangle(out, (q[0] - 5, q[1] - 5), (q[0] + 5, q[1] + 5), (255, 0, 255), 2)
+    font = 0.45 if s >= 0.75 else 0.4
     for name, p in rec.features.items():
         col = COLOURS.get(name, (255, 255, 255))
-        cv2.circle(out, _pt(p), 7, col, 2, cv2.LINE_AA)
-        cv2.putText(out, name, _pt(p + [8, -8]), cv2.FONT_HERSHEY_SIMPLEX, 0.45, col, 1,
+        cv2.circle(out, _pt(p * s), 7, col, 2, cv2.LINE_AA)
+        cv2.putText(out, name, _pt(p * s + [8, -8]), cv2.FONT_HERSHEY_SIMPLEX, font, col, 1,
                     cv2.LINE_AA)
     label = title or rec.camera
     if rec.hidden:
         label += "  hidden: " + ",".join(rec.hidden)
-    cv2.putText(out, label, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2,
-                cv2.LINE_AA)
+    cv2.putText(out, label, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6 if s >= 0.75 else 0.45,
+                (255, 255, 255), 2 if s >= 0.75 else 1, cv2.LINE_AA)
     return out
 
 

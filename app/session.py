@@ -39,21 +39,34 @@ class SessionLog:
     last_picture: np.ndarray | None = None
 
 
-def camera_strip(frames: dict, records: dict, width: int) -> np.ndarray:
-    """The camera views side by side, each with its silhouette contour and features."""
+def camera_strip(frames: dict, records: dict, width: int, columns: int = 3) -> np.ndarray:
+    """The camera views in a grid ``width`` pixels wide, each drawn small with its
+    silhouette contour and features (drawn at the tile's scale: cheap)."""
+    tw = width // columns
     tiles = []
     for name, img in frames.items():
         if img is None:
-            tile = np.zeros((240, 320, 3), np.uint8)
-            cv2.putText(tile, f"{name}: no frame", (10, 120), cv2.FONT_HERSHEY_SIMPLEX, 0.7,
-                        (0, 0, 255), 2)
+            th = int(round(tw * 3 / 4))
+            tile = np.zeros((th, tw, 3), np.uint8)
+            cv2.putText(tile, f"{name}: no frame", (6, th // 2), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.45, (0, 0, 255), 1)
         else:
+            scale = tw / img.shape[1]
             rec = records.get(name)
-            tile = draw_view(img, rec) if rec is not None else img
-        tiles.append(cv2.resize(tile, (320, 240), interpolation=cv2.INTER_AREA))
-    strip = np.hstack(tiles)
-    h = int(round(strip.shape[0] * width / strip.shape[1]))
-    return cv2.resize(strip, (width, h), interpolation=cv2.INTER_AREA)
+            tile = (draw_view(img, rec, scale=scale) if rec is not None else
+                    cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
+        tiles.append(tile)
+    th = max(t.shape[0] for t in tiles)
+    rows = []
+    for r in range(0, len(tiles), columns):
+        row = [cv2.resize(t, (tw, th)) if t.shape[:2] != (th, tw) else t
+               for t in tiles[r : r + columns]]
+        row += [np.zeros((th, tw, 3), np.uint8)] * (columns - len(row))
+        rows.append(np.hstack(row))
+    grid = np.vstack(rows)
+    if grid.shape[1] != width:
+        grid = np.hstack([grid, np.zeros((grid.shape[0], width - grid.shape[1], 3), np.uint8)])
+    return grid
 
 
 def hud(img: np.ndarray, lines: list[str]) -> None:
@@ -144,3 +157,4 @@ class Session:
 
     def run(self, frames: int | None = None, until=None):
         return self.loop.run(frames=frames, until=until)
+

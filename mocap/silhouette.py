@@ -137,8 +137,9 @@ class SilhouetteTracker:
     """Silhouettes of one camera over time, examining only a box around the last one.
 
     The box is the previous region's bounding box grown by ``margin`` of its size (and
-    at least ``min_margin`` pixels); when the new region touches the box's edge, or
-    nothing is found, the whole image is examined again. The result is the same as
+    at least ``min_margin`` pixels); when the new region touches the box's edge, a box
+    grown around it is examined, and when that fails too, or nothing is found, the
+    whole image. The result is the same as
     :func:`silhouette` on the whole image, several times faster.
     """
 
@@ -154,11 +155,17 @@ class SilhouetteTracker:
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         mask = None
-        if self.roi is not None:
-            mask = silhouette(image, self.bg, self.params, self.roi)
+        roi = self.roi
+        for _ in range(2):  # the box, then the box grown around what touched its edge
+            if roi is None:
+                break
+            mask = silhouette(image, self.bg, self.params, roi)
             box = bounding_box(mask)
-            if box is None or _touches(box, self.roi, image.shape):
-                mask = None
+            if box is not None and not _touches(box, roi, image.shape):
+                break
+            mask = None
+            roi = None if box is None else _grow(box, 2 * self.margin + 0.3, 2 * self.min_margin,
+                                                 image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params)
         box = bounding_box(mask)

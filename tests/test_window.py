@@ -3,9 +3,9 @@
 import os
 import shutil
 import subprocess
+import sys
 import time
 
-import numpy as np
 import pytest
 
 
@@ -34,19 +34,28 @@ def display():
             os.environ["DISPLAY"] = old
 
 
-def test_window_shows_the_picture(display):
-    from app.window import Window
+WINDOW_SCRIPT = """
+import numpy as np
+from app.window import Window
 
-    win = Window("test", size=(320, 240))
-    try:
-        pic = np.zeros((240, 320, 3), np.uint8)
-        pic[:, :160] = (255, 0, 0)  # blue left half (BGR)
-        pic[:, 160:] = (0, 0, 255)  # red right half
-        win.show(pic)
-        got = win.read()
-        assert got.shape[:2] == (240, 320)
-        assert got[120, 40, 0] > 200 and got[120, 40, 2] < 50
-        assert got[120, 280, 2] > 200 and got[120, 280, 0] < 50
-        assert not win.closed
-    finally:
-        win.close()
+win = Window("test", size=(320, 240))
+pic = np.zeros((240, 320, 3), np.uint8)
+pic[:, :160] = (255, 0, 0)  # blue left half (BGR)
+pic[:, 160:] = (0, 0, 255)  # red right half
+win.show(pic)
+got = win.read()
+print(got.shape[0], got.shape[1], *got[120, 40], *got[120, 280], int(win.closed))
+win.close()
+"""
+
+
+def test_window_shows_the_picture(display):
+    # its own process: a GLX window and the EGL contexts of the other tests do not
+    # share a process well in Mesa (and a real run opens only the one or the other)
+    out = subprocess.run([sys.executable, "-c", WINDOW_SCRIPT], capture_output=True,
+                         text=True, timeout=60, env={**os.environ, "DISPLAY": display})
+    assert out.returncode == 0, out.stderr
+    h, w, b1, g1, r1, b2, g2, r2, closed = (int(v) for v in out.stdout.split()[-9:])
+    assert (h, w) == (240, 320)
+    assert b1 > 200 and r1 < 50 and r2 > 200 and b2 < 50
+    assert closed == 0

@@ -24,20 +24,23 @@ def register(sub) -> None:
     p = sub.add_parser("bench", help="time the engine per stage against the absdiff floor")
     p.add_argument("--rig", default="configs/studio.yaml")
     p.add_argument("--take", help="use this take's frames instead of the studio")
-    p.add_argument("--motion", default="kick", help="studio program (default: %(default)s)")
-    p.add_argument("--frames", type=int, default=30, help="distinct frame sets (default 30)")
-    p.add_argument("--repeat", type=int, default=3, help="passes over them (default 3)")
+    p.add_argument("--motion", default="kick,punch,walk",
+                   help="studio program (default: %(default)s)")
+    p.add_argument("--frames", type=int, default=60, help="distinct frame sets (default 60)")
+    p.add_argument("--repeat", type=int, default=2, help="passes over them (default 2)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
 
 def _studio_frames(rig, body, motion, n):
+    """``n`` frame sets spread over the clip's action (every other frame after the
+    initial pose), not the easy standing start."""
     from app.studio import Studio
 
-    studio = Studio(rig, body, program=motion, seed=0)
-    backgrounds = studio.backgrounds()
-    frames = [studio.next_frames() for _ in range(n)]
+    with Studio(rig, body, program=motion, seed=0, initial_pose=False) as studio:
+        backgrounds = studio.backgrounds()
+        frames = [studio.render(2 * i) for i in range(n)]
     return backgrounds, frames
 
 

@@ -29,7 +29,9 @@ def register(sub) -> None:
     p.add_argument("--window", action="store_true", help="show a window as it runs")
     p.add_argument("--offline", action="store_true",
                    help="process every frame, however slow (no real-time clock)")
-    p.add_argument("--size", default="960x540", help="scene picture size (default 960x540)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="engine threads for the per-camera analysis (default 1)")
+    p.add_argument("--size", default="640x360", help="scene picture size (default 640x360)")
     p.set_defaults(func=run)
 
 
@@ -64,9 +66,9 @@ def run(args) -> int:
     from app.loop import Loop, ManualClock, RealClock
     from app.render.scene import SceneRenderer
     from app.session import Session
-    from app.studio import Studio
+    from app.studio.process import StudioProcess
     from mocap.body import Body
-    from mocap.engine import Engine
+    from mocap.engine import Engine, EngineParams
     from mocap.pose import PoseWriter
     from mocap.rig import Rig
     from physics.config import PhysicsConfig
@@ -77,8 +79,10 @@ def run(args) -> int:
     w, h = (int(v) for v in args.size.lower().split("x"))
     rig = Rig.load(args.rig)
     body = Body.default()
-    studio = Studio(rig, body, program=args.program, seed=args.seed)
-    engine = Engine(rig, body, studio.backgrounds())
+    # the studio renders the next frame in its own process while this one runs the
+    # engine, the physics and the picture: two cores, two processes
+    studio = StudioProcess(rig, body, program=args.program, seed=args.seed)
+    engine = Engine(rig, body, studio.backgrounds(), EngineParams(threads=args.threads))
     config = PhysicsConfig.load()
     if config.time.frame_fps != rig.fps:
         raise ValueError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
@@ -111,12 +115,13 @@ def run(args) -> int:
     def loop_factory(fps, **stages):
         return Loop(fps, clock, realtime=not args.offline, **stages)
 
-    session = Session(loop_factory, studio.render, engine, world, renderer,
+    session = Session(loop_factory, studio, engine, world, renderer,
                       truth=lambda: studio.truth, sinks=[sink], fps=rig.fps)
     try:
         stats = session.run(frames=n_frames,
                             until=(lambda: window.closed) if window is not None else None)
     finally:
+        studio.close()
         poses_out.close()
         if video is not None:
             video.release()
