@@ -49,6 +49,8 @@ class EngineParams:
         threads: threads for the per-camera analysis (1: all in the calling thread).
         round_below: top-view elongation under which the body's direction is not
             updated (fully trusted from ``round_below + 0.4``).
+        min_hand_views: a hand seen by fewer views is believed only within
+            ``pair_radius`` metres of its previous position (else: not visible).
     """
 
     limb_method: str = "paper"
@@ -57,6 +59,8 @@ class EngineParams:
     lost_after: int = 3
     threads: int = 2
     round_below: float = 1.25
+    min_hand_views: int = 3
+    pair_radius: float = 0.25
 
     def __post_init__(self) -> None:
         if self.limb_method not in LIMB_METHODS:
@@ -279,7 +283,17 @@ class Engine:
                     res[k] = fusion.consensus_point(rig, skin, prm.max_stereo_error,
                                                     priors[k], reach=reaches[k],
                                                     avoid=avoid_k)
-            return [put(f, r, 1.0) for f, r in zip(names, res, strict=True)]
+            out = []
+            for k, (f, r) in enumerate(zip(names, res, strict=True)):
+                if r is not None and len(r[2]) < prm.min_hand_views:
+                    # two views always roughly agree (their rays nearly cross): only
+                    # near where the hand just was is such a pair believed
+                    p = priors[k]
+                    if p is None or not np.all(np.isfinite(p)) or \
+                            np.linalg.norm(r[0] - p) > prm.pair_radius:
+                        r = None
+                out.append(put(f, r, 1.0 if r is None or len(r[2]) > 2 else 0.5))
+            return out
 
         # the silhouette centroid (the paper's torso point) lies at the pelvis: the
         # mid-hip, measured; all side views' centroid rays, linear triangulation
