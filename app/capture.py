@@ -161,3 +161,34 @@ class CameraSet:
     def close(self) -> None:
         for g in self.grabbers.values():
             g.close()
+
+
+def load_plates(folder: str | Path, rig: Rig) -> dict[str, np.ndarray]:
+    """Background plates ``folder/<camera>.png`` for every camera of the rig."""
+    out = {}
+    for cam in rig:
+        path = Path(folder) / f"{cam.name}.png"
+        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if img is None:
+            raise OSError(f"{path}: missing or not an image (the background needs one PNG "
+                          f"per camera, named after it)")
+        out[cam.name] = img
+    return out
+
+
+def capture_plates(cameras: CameraSet, clock, seconds: float = 2.0, samples: int = 15
+                   ) -> dict[str, np.ndarray]:
+    """The empty scene: per camera, the per-pixel median of ``samples`` frames taken
+    over ``seconds`` (``clock`` has ``now()`` and ``sleep_until(t)``, see app.loop)."""
+    shots: dict[str, list] = {}
+    start = clock.now()
+    for k in range(samples):
+        clock.sleep_until(start + k * seconds / samples)
+        frames, _ = cameras.latest()
+        for name, img in frames.items():
+            if img is not None:
+                shots.setdefault(name, []).append(img)
+    missing = [c.name for c in cameras.rig if not shots.get(c.name)]
+    if missing:
+        raise OSError(f"cameras {missing} delivered no frame for the background")
+    return {n: np.median(np.stack(v), axis=0).astype(np.uint8) for n, v in shots.items()}

@@ -11,7 +11,6 @@ others. ``--record poses.jsonl`` writes the poses as they come.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -33,44 +32,10 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def load_plates(folder: str, rig) -> dict[str, np.ndarray]:
-    import cv2
-
-    plates = {}
-    for cam in rig:
-        path = Path(folder) / f"{cam.name}.png"
-        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if img is None:
-            raise OSError(f"{path}: cannot read the background plate of camera '{cam.name}'")
-        plates[cam.name] = img
-    return plates
-
-
-def capture_plates(cameras, seconds: float) -> dict[str, np.ndarray]:
-    """The empty scene: the per-pixel median of each camera's frames over ``seconds``."""
-    from mocap.silhouette import Background
-
-    got: dict[str, list] = {n: [] for n in cameras.grabbers}
-    seen: dict[str, int] = {}
-    end = time.perf_counter() + seconds
-    while time.perf_counter() < end or any(len(v) < 3 for v in got.values()):
-        for name, g in cameras.grabbers.items():
-            f = g.newest()
-            if f is not None and seen.get(name) != f.seq:
-                seen[name] = f.seq
-                got[name].append(f.image)
-        if time.perf_counter() > end + 5.0:
-            silent = [n for n, v in got.items() if not v]
-            raise OSError(f"background capture: no frames from cameras {silent}")
-        time.sleep(0.02)
-    return {n: (Background.learn(v).image - 1.0).clip(0, 255).astype(np.uint8)
-            for n, v in got.items()}
-
-
 def run(args) -> int:
     import cv2
 
-    from app.capture import CameraSet
+    from app.capture import CameraSet, capture_plates, load_plates
     from app.loop import Loop, RealClock
     from app.render.scene import SceneRenderer
     from app.session import Session
@@ -91,7 +56,7 @@ def run(args) -> int:
             plates = load_plates(args.background, rig)
         else:
             print(f"step out of view: capturing the empty scene for {args.background_seconds} s")
-            plates = capture_plates(cameras, args.background_seconds)
+            plates = capture_plates(cameras, RealClock(), args.background_seconds)
         print(f"stand in the initial pose (arms spread, facing the cameras): "
               f"{args.pose_seconds} s")
         time.sleep(args.pose_seconds)

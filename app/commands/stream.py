@@ -19,8 +19,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from app.commands.export import add_smoothing_args, smoothing_params
 from mocap.body import Body
 from mocap.pose import Pose, Recording
@@ -125,7 +123,7 @@ def rig_source(rig_path: str, body: Body, background: str | None, clock) -> Engi
     from mocap.rig import Rig
 
     try:
-        from app.capture import CameraSet
+        from app.capture import CameraSet, capture_plates, load_plates
     except ImportError as err:
         raise SourceUnavailable(f"--source rig: live capture (app.capture) cannot be "
                                 f"imported: {err}") from None
@@ -134,46 +132,16 @@ def rig_source(rig_path: str, body: Body, background: str | None, clock) -> Engi
     cams = CameraSet(rig)
     try:
         cams.wait_first()
-        plates = (load_backgrounds(background, rig) if background
-                  else capture_backgrounds(cams, clock))
+        if not background:
+            print("capturing the empty scene for 2 s: keep out of the cameras' view",
+                  file=sys.stderr)
+        plates = load_plates(background, rig) if background else capture_plates(cams, clock)
         engine = Engine(rig, body, plates)
     except BaseException:
         cams.close()
         raise
     return EngineSource(engine, lambda index: cams.latest()[0], cams.close,
                         lambda: cams.ended)
-
-
-def load_backgrounds(folder: str, rig) -> dict[str, np.ndarray]:
-    import cv2
-
-    out = {}
-    for cam in rig:
-        p = Path(folder) / f"{cam.name}.png"
-        img = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if img is None:
-            raise OSError(f"{p}: missing or not an image (--background needs one PNG per "
-                          f"camera, named after it)")
-        out[cam.name] = img
-    return out
-
-
-def capture_backgrounds(cams, clock, seconds: float = 2.0, samples: int = 15) -> dict:
-    """The empty scene: the per-pixel median of ``samples`` frames over ``seconds``."""
-    print(f"capturing the empty scene for {seconds:g} s: keep out of the cameras' view",
-          file=sys.stderr)
-    shots: dict[str, list] = {}
-    start = clock.now()
-    for k in range(samples):
-        clock.sleep_until(start + k * seconds / samples)
-        frames, _ = cams.latest()
-        for name, img in frames.items():
-            if img is not None:
-                shots.setdefault(name, []).append(img)
-    missing = [c.name for c in cams.rig if not shots.get(c.name)]
-    if missing:
-        raise OSError(f"cameras {missing} delivered no frame for the background")
-    return {n: np.median(np.stack(v), axis=0).astype(np.uint8) for n, v in shots.items()}
 
 
 def register(sub) -> None:
