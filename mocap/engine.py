@@ -41,7 +41,9 @@ class EngineParams:
     Attributes:
         limb_method: ``"paper"`` (arc inside every silhouette, midpoint), ``"bones"``
             (bone lines scored against the silhouettes, the paper's future work) or
-            ``"ik"`` (analytic IK, the baseline).
+            ``"ik"`` (analytic IK, the baseline). ``"bones"`` is the default: on studio
+            takes of kick, walk, punch and dance_a (``kickcap eval``) its elbows and
+            knees came out nearer the truth than the paper's arc midpoint.
         hand_rule_width: the hand rule's threshold, in shoulder widths.
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
@@ -53,7 +55,7 @@ class EngineParams:
             ``pair_radius`` metres of its previous position (else: not visible).
     """
 
-    limb_method: str = "paper"
+    limb_method: str = "bones"
     hand_rule_width: float = 1.0
     max_stereo_error: float = 12.0
     lost_after: int = 3
