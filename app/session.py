@@ -158,3 +158,44 @@ class Session:
     def run(self, frames: int | None = None, until=None):
         return self.loop.run(frames=frames, until=until)
 
+
+
+class VideoSink:
+    """Writes pictures to an mp4 (``mp4v``) on a writer thread, in order, so that an
+    encoder stall does not stall the loop; ``close()`` waits for the last frame.
+
+    Args:
+        path: the file. fps: frames per second of the video.
+    """
+
+    def __init__(self, path, fps: float, depth: int = 8) -> None:
+        import queue
+        import threading
+
+        self.path, self.fps = str(path), fps
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._writer = None
+        self.frames = 0
+        self._thread = threading.Thread(target=self._run, name="video", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            picture = self._queue.get()
+            if picture is None:
+                break
+            if self._writer is None:
+                h, w = picture.shape[:2]
+                self._writer = cv2.VideoWriter(self.path, cv2.VideoWriter_fourcc(*"mp4v"),
+                                               self.fps, (w, h))
+            self._writer.write(picture)
+            self.frames += 1
+
+    def write(self, picture: np.ndarray) -> None:
+        self._queue.put(picture)  # blocks only when the writer is `depth` frames behind
+
+    def close(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
+        if self._writer is not None:
+            self._writer.release()

@@ -65,7 +65,7 @@ def run(args) -> int:
 
     from app.loop import Loop, ManualClock, RealClock
     from app.render.scene import SceneRenderer
-    from app.session import Session
+    from app.session import Session, VideoSink
     from app.studio.process import StudioProcess
     from mocap.body import Body
     from mocap.engine import Engine, EngineParams
@@ -90,18 +90,15 @@ def run(args) -> int:
     world = World(config, body)
     renderer = SceneRenderer(size=(w, h))
     n_frames = int(round(args.seconds * rig.fps))
-    video = None
     window = None
     poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo")
 
+    video = VideoSink(out / "demo.mp4", rig.fps)
+
     def sink(picture, pose):
-        nonlocal video
         poses_out.write(pose)
         if picture is None:
             return
-        if video is None:
-            video = cv2.VideoWriter(str(out / "demo.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                    rig.fps, (picture.shape[1], picture.shape[0]))
         video.write(picture)
         if window is not None:
             window.show(picture)
@@ -123,8 +120,7 @@ def run(args) -> int:
     finally:
         studio.close()
         poses_out.close()
-        if video is not None:
-            video.release()
+        video.close()
         if window is not None:
             window.close()
         world.close()
