@@ -112,6 +112,7 @@ def run(args) -> int:
     def loop_factory(fps, **stages):
         return Loop(fps, clock, realtime=not args.offline, **stages)
 
+    renderer.render(world.state())  # warm up: the first picture compiles the shaders
     session = Session(loop_factory, studio, engine, world, renderer,
                       truth=lambda: studio.truth, sinks=[sink], fps=rig.fps)
     try:

@@ -85,6 +85,7 @@ class StudioProcess:
         self._next_slot = 0
         self.truth: Pose | None = None
         self.hits = 0
+        self._request(0)  # the first frame is the slowest (shaders): start it now
 
     def backgrounds(self) -> dict[str, np.ndarray]:
         return {k: v.copy() for k, v in self._plates.items()}
