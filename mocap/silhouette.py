@@ -29,6 +29,8 @@ class SilhouetteParams:
         bright: brightness ratio above which a pixel is foreground.
         min_area: fraction of the image a person region must cover at least.
         open_px, close_px: sizes of the clean-up opening and closing kernels.
+        step: examine every ``step``-th pixel in x and y (2: four times faster), the
+            mask brought back to full resolution by interpolating its boundary.
     """
 
     chroma: float = 18.0
@@ -37,6 +39,7 @@ class SilhouetteParams:
     min_area: float = 0.002
     open_px: int = 3
     close_px: int = 7
+    step: int = 1
 
 
 @dataclass(frozen=True)
@@ -115,12 +118,17 @@ def silhouette(
         )
     h, w = image.shape[:2]
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
-    sub_bg = Background(bg.image[y0:y1, x0:x1], bg.inv_norm2[y0:y1, x0:x1])
-    fg = foreground(image[y0:y1, x0:x1], sub_bg, params)
-    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(params.open_px))
-    fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _kernel(params.close_px))
+    k = params.step
+    sub_bg = Background(bg.image[y0:y1:k, x0:x1:k], bg.inv_norm2[y0:y1:k, x0:x1:k])
+    fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params)
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(max(1, params.open_px // k)))
+    fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _kernel(max(3, params.close_px // k | 1)))
+    fg = largest_component(fg, params.min_area * h * w / (fg.size * k * k))
+    if k > 1:  # back to full resolution, the boundary interpolated between samples
+        fg = cv2.resize(fg, (x1 - x0, y1 - y0), interpolation=cv2.INTER_LINEAR)
+        fg = np.where(fg > 127, np.uint8(255), np.uint8(0))
     out = np.zeros((h, w), np.uint8)
-    out[y0:y1, x0:x1] = largest_component(fg, params.min_area * h * w / fg.size)
+    out[y0:y1, x0:x1] = fg
     return out
 
 

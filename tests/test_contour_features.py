@@ -99,3 +99,22 @@ def test_silhouette_ignores_shadow_and_noise():
     assert tracker.roi is not None and np.array_equal(first, second)
     empty = silhouette(plate, bg)
     assert empty.max() == 0
+
+
+def test_silhouette_at_half_resolution_matches_within_a_pixel():
+    from mocap.silhouette import SilhouetteParams
+
+    rng = np.random.default_rng(4)
+    plate = np.full((240, 320, 3), (90, 140, 170), np.uint8)
+    img = plate.astype(np.float64)
+    cv2.ellipse(img, (160, 120), (40, 90), 15, 0, 360, (40, 60, 200), -1)
+    img = np.clip(img + rng.normal(0, 2.0, img.shape), 0, 255).astype(np.uint8)
+    bg = Background.from_plate(plate)
+    full = silhouette(img, bg) > 0
+    half = silhouette(img, bg, SilhouetteParams(step=2)) > 0
+    differ = full ^ half
+    # the two agree but along the boundary: every differing pixel within 2 px of it
+    inside = cv2.distanceTransform(full.view(np.uint8), cv2.DIST_L2, 3)
+    outside = cv2.distanceTransform((~full).view(np.uint8), cv2.DIST_L2, 3)
+    assert differ.sum() < 0.03 * full.sum()
+    assert np.maximum(inside, outside)[differ].max() < 2.0
