@@ -280,7 +280,7 @@ class Camera:
         ok = np.all(np.isfinite(px), axis=1)
         if ok.any():
             if np.any(self.dist != 0):
-                crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+                crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
                 und = _undistort_points(px[ok].reshape(-1, 1, 2), self.K, self.dist, crit)
                 out[ok] = und.reshape(-1, 2)
             else:
