@@ -1,9 +1,10 @@
-"""3D fusion of the per-camera records (the paper's 3DPM).
+"""3D fusion of the per-camera records (the paper's 3DPM), as pure functions.
 
-View selection from the body's facing direction, two-view stereo for head, torso and
-feet from the two front cameras, the hand rule (front stereo or top + side stereo by
-the hand's distance to the facing line in the top view), shoulders on the top
-camera's ray at torso height + D, hips from the torso and the hip width.
+The body's facing direction from the top view, the paper's view selection (front and
+side cameras) and hand rule (distance of the top view's hand tip to the facing line),
+and the triangulation the engine uses: a consensus over every view that reported a
+feature, the paper's two-view stereo being its smallest case (``mocap.engine`` says
+where each landmark comes from).
 """
 
 from __future__ import annotations
@@ -93,25 +94,6 @@ def facing_from_top(
     return f if f @ previous >= 0 else -f
 
 
-def stereo(rig: Rig, records: dict[str, ViewRecord], cams, feature: str):
-    """Two-view midpoint triangulation of a feature; (3,) and error px, or None."""
-    a, b = cams
-    pa = _feature(records[a], feature)
-    pb = _feature(records[b], feature)
-    if pa is None or pb is None:
-        return None
-    pts, err = rig.triangulate_pair(a, b, pa[None], pb[None])
-    if not np.all(np.isfinite(pts[0])):
-        return None
-    return pts[0], float(err[0])
-
-
-def _feature(rec: ViewRecord, feature: str) -> np.ndarray | None:
-    if feature == "centroid":
-        return rec.centroid if rec.found else None
-    return rec.features.get(feature)
-
-
 def hand_to_facing_line(
     top: ViewRecord, hand_px: np.ndarray, facing_px: np.ndarray
 ) -> float:
@@ -127,39 +109,6 @@ def shoulder_pixels(top_cam: Camera, body: Body, z: float) -> float:
     depth = top_cam.to_camera(np.array([[0.0, 0.0, z]]))[0, 2]
     depth = abs(top_cam.center[2] - z) if depth <= 0 else depth
     return body.shoulder_width * top_cam.K[0, 0] / max(depth, 1e-3)
-
-
-def best_pair(rig: Rig, records, feature: str, names, max_err: float):
-    """Among the given cameras that see ``feature``, the pair with the smallest
-    reprojection error (used when the selected pair lacks the feature)."""
-    have = [n for n in names if _feature(records[n], feature) is not None]
-    best = None
-    for i in range(len(have)):
-        for j in range(i + 1, len(have)):
-            r = stereo(rig, records, (have[i], have[j]), feature)
-            if r is not None and r[1] < max_err and (best is None or r[1] < best[1]):
-                best = r
-    return best
-
-
-def body_frame(facing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(facing, left) unit horizontal vectors of the body frame."""
-    return facing, left_of(facing)
-
-
-def shoulders_from_top(
-    top_cam: Camera, top: ViewRecord, body: Body, facing: np.ndarray, z: float
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """Left and right shoulders (3,) each: the top view's 2D shoulder points (centroid ±
-    half the image shoulder width along the shoulder line) on the camera's rays, cut by
-    the plane Z = z (torso height + D)."""
-    if top.core_centroid is None or top.axis is None:
-        return None
-    half = 0.5 * shoulder_pixels(top_cam, body, z)
-    p1 = ray_plane_z(top_cam, top.core_centroid + half * top.axis, z)
-    p2 = ray_plane_z(top_cam, top.core_centroid - half * top.axis, z)
-    left = left_of(facing)
-    return (p1, p2) if (p1 - p2) @ left > 0 else (p2, p1)
 
 
 def consensus_point(

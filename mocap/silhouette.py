@@ -160,6 +160,7 @@ class SilhouetteTracker:
         self.margin = margin
         self.min_margin = min_margin
         self.roi: tuple[int, int, int, int] | None = None
+        self.box: tuple[int, int, int, int] | None = None  # the last region's bounding box
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         mask = None
@@ -176,7 +177,7 @@ class SilhouetteTracker:
                                                  image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params)
-        box = bounding_box(mask)
+        self.box = box = bounding_box(mask)
         self.roi = None if box is None else _grow(box, self.margin, self.min_margin, image.shape)
         return mask
 

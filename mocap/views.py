@@ -24,7 +24,7 @@ from mocap.contour import (
     lv,
     trace_contour,
 )
-from mocap.silhouette import Background, SilhouetteParams, SilhouetteTracker, bounding_box
+from mocap.silhouette import Background, SilhouetteParams, SilhouetteTracker
 from mocap.top import OPEN_ITERATIONS, principal_axis, remove_arms
 
 SIDE_FEATURES = ("head", "l_hand", "r_hand", "l_foot", "r_foot")
@@ -160,7 +160,7 @@ class ViewAnalyzer:
         mask = self.silhouettes(image)
         rec = ViewRecord(camera=self.camera, role=self.role, mask=mask)
         t1 = time.perf_counter()
-        box = bounding_box(mask)
+        box = self.silhouettes.box
         contour = trace_contour(mask, box) if box is not None else None
         t2 = time.perf_counter()
         rec.timings = {"silhouette": t1 - t0, "contour": t2 - t1}

@@ -36,22 +36,14 @@ def run(args) -> int:
             lost += diag.lost
             if args.debug_video:
                 from app.overlay import debug_picture
+                from app.session import VideoSink
 
                 pic = debug_picture(frames, diag, f"frame {pose.frame}  facing "
                                     f"{diag.facing_deg:.0f} deg  hands {diag.hand_mode}")
                 if video is None:
-                    video = _writer(args.debug_video, pic.shape, take.rig.fps)
+                    video = VideoSink(args.debug_video, take.rig.fps)
                 video.write(pic)
     if video is not None:
-        video.release()
+        video.close()
     print(f"{args.out}: {out.frames} frames ({lost} with tracking lost)")
     return 0
-
-
-def _writer(path, shape, fps):
-    import cv2
-
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (shape[1], shape[0]))
-    if not w.isOpened():
-        raise OSError(f"{path}: cannot open a video writer (mp4v)")
-    return w
