@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import fusion, limbs
+from mocap import fusion, hull, limbs
 from mocap.body import Body
 from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import JOINTS, Pose
@@ -32,6 +32,9 @@ from mocap.silhouette import Background, SilhouetteParams
 from mocap.views import ViewAnalyzer, ViewRecord, view_hints
 
 LIMB_METHODS = ("paper", "bones", "ik")
+
+
+TRUNK_METHODS = ("hull", "paper")
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,15 @@ class EngineParams:
             updated (fully trusted from ``round_below + 0.4``).
         min_hand_views: a hand seen by fewer views is believed only within
             ``pair_radius`` metres of its previous position (else: not visible).
+        trunk: ``"hull"`` (the trunk and its facing from the visual hull around the
+            last torso, :func:`mocap.hull.find_trunk`: beyond the paper) or
+            ``"paper"`` (the silhouette centroids, the top view's principal axis and
+            its arm-free core). ``"hull"`` is the default: measured by ``kickcap
+            eval``, it places the trunk several times nearer the truth.
+        trunk_radius: the hull sphere's radius, in units of ``shoulder_height`` (half
+            the trunk's length).
+        flat_below: trunk flatness under which the hull's shoulder line does not
+            update the facing (fully trusted from ``flat_below + 0.3``).
     """
 
     limb_method: str = "bones"
@@ -63,8 +75,16 @@ class EngineParams:
     round_below: float = 1.25
     min_hand_views: int = 3
     pair_radius: float = 0.25
+    trunk: str = "hull"
+    trunk_radius: float = 1.35
+    flat_below: float = 1.1
 
     def __post_init__(self) -> None:
+        if self.trunk not in TRUNK_METHODS:
+            raise ValueError(
+                f"EngineParams: field 'trunk': expected one of {TRUNK_METHODS}, "
+                f"got {self.trunk!r}"
+            )
         if self.limb_method not in LIMB_METHODS:
             raise ValueError(
                 f"EngineParams: field 'limb_method': expected one of {LIMB_METHODS}, "
@@ -253,7 +273,7 @@ class Engine:
                     r = r2
             return put(name, r, c)
 
-        def consensus_pair(names, cams, reaches, avoid=None, colour=False):
+        def consensus_pair(names, cams, reaches, avoid=None, colour=False, side=None):
             pools, labels = {}, {}
             for n in cams:
                 got = [(records[n].features[f], k) for k, f in enumerate(names)
@@ -263,7 +283,7 @@ class Engine:
                     labels[n] = np.array([g[1] for g in got])
             priors = tuple(prev[JI[f]] if prev is not None else None for f in names)
             res = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors,
-                                             reaches, avoid, labels=labels))
+                                             reaches, avoid, labels=labels, side=side))
             if colour and any(r is None for r in res):
                 # a hand off the contour (in front of the body): its skin-coloured blob
                 # ends, in the views that agree, minus the points the other hand used
@@ -305,8 +325,29 @@ class Engine:
                 px[i, 0] = records[cam.name].centroid
         mid_hip, _ = rig.triangulate(px)
         mid_hip = mid_hip[0]
-        # facing from the top view (sign from continuity)
-        if top_rec is not None:
+        trunk_fit = None
+        if prm.trunk == "hull" and np.all(np.isfinite(mid_hip)):
+            start = prev[JI["torso"]] if prev is not None else None
+            if start is None or not np.all(np.isfinite(start)):
+                start = mid_hip + body.shoulder_height * fusion.UP
+            found = [c.name for c in rig if c.name in records and records[c.name].found]
+            t0 = time.perf_counter()
+            trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found], start,
+                                        prm.trunk_radius * body.shoulder_height)
+            diag.timings["hull"] = time.perf_counter() - t0
+        if trunk_fit is not None:
+            mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
+            # facing: across the hull's shoulder line (sign from continuity), trusted
+            # in proportion to how flat the trunk is
+            f = fusion.horizontal(np.cross(trunk_fit.across, fusion.UP))
+            if np.all(np.isfinite(f)):
+                f = f if f @ self.facing >= 0 else -f
+                w = float(np.clip((trunk_fit.flatness - prm.flat_below) / 0.3, 0.0, 1.0))
+                blended = fusion.horizontal(self.facing + w * (f - self.facing))
+                if np.all(np.isfinite(blended)):
+                    self.facing = blended
+        elif top_rec is not None:
+            # the paper: facing from the top view (sign from continuity)
             f = fusion.facing_from_top(self.top, top_rec, body.shoulder_z, self.facing)
             if f is not None:
                 # a rounder region (an arm across the chest survives the opening) says
@@ -324,32 +365,13 @@ class Engine:
         consensus("head", side_found,
                   reach=(mid_hip, head_reach + 0.15, max(0.2, head_reach - 0.4)),
                   z_range=(mid_hip[2] + 0.1, 2.6))
-        # trunk: mid-hip from the centroids, mid-shoulder 2D above it towards the head,
-        # the shoulder line's direction from the top view
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
-            trunk = fusion.UP
-            mid_sh = None
-            if np.all(np.isfinite(head)) and top_rec is not None and \
-                    top_rec.core_centroid is not None:
-                # the top view's arm-free region is head and shoulders: its centroid's
-                # ray at the shoulders' height (head top - head_top_above_shoulders)
-                mid_sh = fusion.ray_plane_z(self.top, top_rec.core_centroid,
-                                            head[2] - body.head_top_above_shoulders)
-            if mid_sh is not None and not (np.all(np.isfinite(mid_sh)) and
-                                           np.linalg.norm((mid_sh - head)[:2]) < 0.2):
-                mid_sh = None  # the region is not head and shoulders (a leg kicked up)
-            if mid_sh is not None:
-                d = mid_sh - mid_hip
-                if np.linalg.norm(d) > 0.2 and d[2] > 0:
-                    trunk = d / np.linalg.norm(d)
-                mid_hip = mid_sh - trunk * 2 * body.shoulder_height
+            if trunk_fit is not None:
+                trunk = trunk_fit.up
+                mid_sh = trunk_fit.centre + trunk * body.shoulder_height
             else:
-                if np.all(np.isfinite(head)):
-                    d = head - mid_hip
-                    if np.linalg.norm(d) > 0.3 and d[2] > 0:
-                        trunk = d / np.linalg.norm(d)
-                mid_sh = mid_hip + trunk * 2 * body.shoulder_height
+                mid_hip, mid_sh, trunk = self._paper_trunk(mid_hip, head, top_rec)
             left = fusion.left_of(facing)
             left = left - (left @ trunk) * trunk
             left /= np.linalg.norm(left)
@@ -358,7 +380,8 @@ class Engine:
             pos[JI["r_shoulder"]] = mid_sh - left * body.shoulder_width / 2
             pos[JI["l_hip"]] = mid_hip + left * body.hip_width / 2
             pos[JI["r_hip"]] = mid_hip - left * body.hip_width / 2
-            c_trunk = 0.8 if np.all(np.isfinite(head)) else 0.5
+            c_trunk = 0.9 if trunk_fit is not None else (
+                0.8 if np.all(np.isfinite(head)) else 0.5)
             for n in ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"):
                 conf[JI[n]] = c_trunk
         reach_leg = 1.15 * (body.thigh + body.shank)
@@ -377,7 +400,7 @@ class Engine:
         hands = consensus_pair(("l_hand", "r_hand"), hand_views,
                                tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr"),
                                avoid=(pos[[JI["l_shoulder"], JI["r_shoulder"]]], fold_arm),
-                               colour=True)
+                               colour=True, side=fusion.left_of(facing))
         for hand, r in zip(("l_hand", "r_hand"), hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...
             tip = top_rec.features.get(hand) if top_rec is not None else None
@@ -403,6 +426,34 @@ class Engine:
                 merged[bad] = prev[bad]
             self.previous = merged
         return pos, conf
+
+    def _paper_trunk(self, mid_hip, head, top_rec):
+        """The paper's trunk: mid-hip from the silhouette centroids, mid-shoulder on the
+        top view's arm-free core ray, (mid_hip, mid_shoulder, up unit vector)."""
+        body = self.body
+        trunk = fusion.UP
+        mid_sh = None
+        if np.all(np.isfinite(head)) and top_rec is not None and \
+                top_rec.core_centroid is not None:
+            # the top view's arm-free region is head and shoulders: its centroid's
+            # ray at the shoulders' height (head top - head_top_above_shoulders)
+            mid_sh = fusion.ray_plane_z(self.top, top_rec.core_centroid,
+                                        head[2] - body.head_top_above_shoulders)
+        if mid_sh is not None and not (np.all(np.isfinite(mid_sh)) and
+                                       np.linalg.norm((mid_sh - head)[:2]) < 0.2):
+            mid_sh = None  # the region is not head and shoulders (a leg kicked up)
+        if mid_sh is not None:
+            d = mid_sh - mid_hip
+            if np.linalg.norm(d) > 0.2 and d[2] > 0:
+                trunk = d / np.linalg.norm(d)
+            mid_hip = mid_sh - trunk * 2 * body.shoulder_height
+        else:
+            if np.all(np.isfinite(head)):
+                d = head - mid_hip
+                if np.linalg.norm(d) > 0.3 and d[2] > 0:
+                    trunk = d / np.linalg.norm(d)
+            mid_sh = mid_hip + trunk * 2 * body.shoulder_height
+        return mid_hip, mid_sh, trunk
 
     def _limbs(self, pos, conf, diag: Diagnostics) -> None:
         body = self.body

@@ -253,6 +253,8 @@ def consensus_pair(
     z_range: tuple[float, float] = (-0.2, 2.6),
     labels: dict[str, np.ndarray] | None = None,
     label_bonus: float = 0.25,
+    side: np.ndarray | None = None,
+    side_bonus: float = 1.0,
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -267,6 +269,9 @@ def consensus_pair(
         labels: camera -> (K,) int, 0 or 1 where the view labelled the candidate as the
             left or right landmark, -1 unlabelled: a confirming candidate whose label
             agrees adds ``label_bonus`` (labels count, but less than geometry).
+        side: (3,) the subject's left: an assignment that puts the left landmark 10 cm
+            or more to the left of the right one gains ``side_bonus`` and the mirror
+            one loses it (hands never cross over in the studio's motions: measured).
     Returns:
         (result_left, result_right), each as :func:`consensus_point` returns, or None.
     """
@@ -294,6 +299,9 @@ def consensus_pair(
                 if tags is not None:
                     tags = {n: np.delete(t, r[2][n]) if n in r[2] else t
                             for n, t in tags.items()}
+        if side is not None and results[0] is not None and results[1] is not None:
+            gap = float(np.asarray(side) @ (results[0][0] - results[1][0]))
+            score += side_bonus * float(np.clip(gap / 0.1, -1.0, 1.0))
         if score > best_score:
             best, best_score = tuple(results), score
     return best

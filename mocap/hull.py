@@ -1,0 +1,152 @@
+"""Horizontal slices of the visual hull: where the body is at a few heights.
+
+Beyond the paper. A point of the body lies inside every camera's silhouette; the
+points of a horizontal plane that do, on a grid, are the body's cross-section at that
+height as far as the cameras can tell (the *visual hull*, Laurentini 1994, cut by the
+plane). The top camera bounds the section from above and the side cameras from their
+own directions, so a section through the chest is the chest's outline, long along the
+shoulders, and its centre is on the spine -- which a silhouette's centroid is not when
+a leg or an arm is out.
+
+Each camera's mask is sampled at the grid's points by :func:`cv2.remap`; the points'
+pixels come from projecting a coarse lattice exactly (lens distortion included) and
+interpolating it bilinearly, which is exact to a small fraction of a pixel for cells of
+a few centimetres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from mocap.rig import Rig
+
+
+@dataclass(frozen=True)
+class SliceGrid:
+    """A square grid of ``n`` x ``n`` cells of ``cell`` metres centred on ``centre``
+    (x, y), repeated at each height of ``zs``."""
+
+    centre: tuple[float, float]
+    n: int
+    cell: float
+    zs: tuple[float, ...]
+
+    def axis(self) -> np.ndarray:
+        """(n,) cell-centre coordinates along x (or y) relative to the centre, metres."""
+        return (np.arange(self.n) - (self.n - 1) / 2.0) * self.cell
+
+    def to_world(self, ij: np.ndarray) -> np.ndarray:
+        """(N, 2) (column, row) cell coordinates -> (N, 2) world x, y."""
+        ij = np.asarray(ij, np.float64)
+        off = (self.n - 1) / 2.0
+        return np.asarray(self.centre) + (ij - off) * self.cell
+
+
+_LATTICE = 9  # coarse lattice nodes per side, projected exactly
+
+
+def _interp_matrix(n: int, m: int) -> np.ndarray:
+    """(n, m) weights interpolating m evenly spaced nodes onto n evenly spaced points
+    spanning the same interval (both ends exact)."""
+    s = np.linspace(0.0, m - 1.0, n)
+    k = np.minimum(s.astype(int), m - 2)
+    f = s - k
+    a = np.zeros((n, m))
+    a[np.arange(n), k] = 1.0 - f
+    a[np.arange(n), k + 1] = f
+    return a
+
+
+def slice_maps(rig: Rig, names: Sequence[str], grid: SliceGrid) -> np.ndarray:
+    """The pixel of every grid point in each named camera: (C, 2, len(zs) * n, n)
+    float32, x then y maps for :func:`cv2.remap` (row ``k * n + r`` is height
+    ``zs[k]``, grid row ``r``; points behind a camera map far outside its image)."""
+    m = _LATTICE
+    a = _interp_matrix(grid.n, m)
+    lat = np.linspace(grid.axis()[0], grid.axis()[-1], m)
+    gx, gy = np.meshgrid(lat + grid.centre[0], lat + grid.centre[1])
+    zs = np.repeat(np.asarray(grid.zs, np.float64), m * m)
+    pts = np.stack([np.tile(gx.ravel(), len(grid.zs)), np.tile(gy.ravel(), len(grid.zs)), zs],
+                   axis=1)
+    px = rig.project(pts, names).reshape(len(names), len(grid.zs), m, m, 2)
+    px = np.where(np.isfinite(px), px, -1e6)
+    fine = (a @ px.transpose(0, 4, 1, 2, 3) @ a.T).astype(np.float32)  # (C, 2, k, y, x)
+    return fine.reshape(len(names), 2, len(grid.zs) * grid.n, grid.n)
+
+
+def hull_slices(
+    rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], grid: SliceGrid
+) -> np.ndarray:
+    """(len(zs), n, n) bool: the grid points inside the silhouette of every named camera.
+
+    A point outside a camera's image is not ruled out by that camera.
+    """
+    if not names:
+        return np.zeros((len(grid.zs), grid.n, grid.n), bool)
+    maps = slice_maps(rig, names, grid)
+    inside = None
+    for (mx, my), mask in zip(maps, masks, strict=True):
+        s = cv2.remap(mask, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                      borderValue=255)
+        inside = s if inside is None else cv2.bitwise_and(inside, s)
+    return inside.reshape(len(grid.zs), grid.n, grid.n) > 0
+
+
+@dataclass(frozen=True)
+class Trunk:
+    """The trunk found in the hull.
+
+    Attributes:
+        centre: (3,) the centroid of the hull inside the sphere, metres (the torso).
+        up: (3,) unit, the trunk's long axis, pointing up (pelvis to shoulders).
+        across: (3,) unit, the widest direction across the trunk (the shoulder line,
+            sign-free).
+        flatness: the spread along ``across`` over the spread along the third axis
+            (1: a round trunk, says nothing about ``across``).
+        points: how many grid points were inside the sphere.
+    """
+
+    centre: np.ndarray
+    up: np.ndarray
+    across: np.ndarray
+    flatness: float
+    points: int
+
+
+def find_trunk(
+    rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], start: np.ndarray,
+    radius: float, cell: float = 0.03, iterations: int = 4, min_points: int = 50,
+) -> Trunk | None:
+    """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
+
+    A sphere of ``radius`` around the trunk's centre holds the trunk and little of the
+    limbs (upper arms hang beside it, the thighs leave it after a few centimetres), so
+    the hull inside it has its centroid at the torso and its principal axes along the
+    spine and the shoulders. Each iteration moves the sphere to the centroid of what
+    it holds. None when the sphere holds fewer than ``min_points`` grid points.
+    """
+    half = radius + 0.25
+    n = int(np.ceil(2 * half / cell)) | 1
+    zs = tuple(float(start[2]) + np.arange(-half, half + 1e-9, cell))
+    grid = SliceGrid((float(start[0]), float(start[1])), n, cell, zs)
+    k, r, c = np.nonzero(hull_slices(rig, names, masks, grid))
+    if len(k) < min_points:
+        return None
+    xy = grid.to_world(np.stack([c, r], axis=1))
+    pts = np.column_stack([xy, np.asarray(zs)[k]])
+    centre = np.asarray(start, np.float64)
+    r2 = radius * radius
+    for _ in range(iterations):
+        d = pts - centre
+        inside = pts[np.einsum("ij,ij->i", d, d) < r2]
+        if len(inside) < min_points:
+            return None
+        centre = inside.mean(axis=0)
+    w, v = np.linalg.eigh(np.cov((inside - centre).T))
+    up = v[:, 2] * (1.0 if v[2, 2] >= 0 else -1.0)
+    flat = float(np.sqrt(w[1] / max(w[0], 1e-12)))
+    return Trunk(centre, up, v[:, 1], flat, len(inside))
