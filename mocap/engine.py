@@ -78,6 +78,9 @@ class EngineParams:
     trunk: str = "hull"
     trunk_radius: float = 1.35
     flat_below: float = 1.1
+    velocity_damping: float = 0.7
+    feet_pairing: dict = field(default_factory=lambda: {
+        "label_bonus": 0.0, "side_bonus": 0.3, "side_scale": 0.1})
 
     def __post_init__(self) -> None:
         if self.trunk not in TRUNK_METHODS:
@@ -163,6 +166,7 @@ class Engine:
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = fusion.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
+        self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
         self.missed = 0
         self.frame = 0
@@ -174,6 +178,7 @@ class Engine:
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
         self.previous = None
+        self.velocity = np.zeros((len(JOINTS), 3))
         self.missed = 0
         for a in self.analyzers.values():
             a.previous = {}
@@ -273,7 +278,8 @@ class Engine:
                     r = r2
             return put(name, r, c)
 
-        def consensus_pair(names, cams, reaches, avoid=None, colour=False, side=None):
+        def consensus_pair(names, cams, reaches, avoid=None, colour=False, side=None,
+                           gate=True, **kw):
             pools, labels = {}, {}
             for n in cams:
                 got = [(records[n].features[f], k) for k, f in enumerate(names)
@@ -281,9 +287,11 @@ class Engine:
                 if got:
                     pools[n] = np.array([g[0] for g in got])
                     labels[n] = np.array([g[1] for g in got])
-            priors = tuple(prev[JI[f]] if prev is not None else None for f in names)
+            priors = tuple(prev[JI[f]] + self.velocity[JI[f]] if prev is not None else None
+                           for f in names)
             res = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors,
-                                             reaches, avoid, labels=labels, side=side))
+                                             reaches, avoid, labels=labels, side=side,
+                                             **kw))
             if colour and any(r is None for r in res):
                 # a hand off the contour (in front of the body): its skin-coloured blob
                 # ends, in the views that agree, minus the points the other hand used
@@ -307,7 +315,7 @@ class Engine:
                                                     avoid=avoid_k)
             out = []
             for k, (f, r) in enumerate(zip(names, res, strict=True)):
-                if r is not None and len(r[2]) < prm.min_hand_views:
+                if gate and r is not None and len(r[2]) < prm.min_hand_views:
                     # two views always roughly agree (their rays nearly cross): only
                     # near where the hand just was is such a pair believed
                     p = priors[k]
@@ -385,9 +393,12 @@ class Engine:
             for n in ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"):
                 conf[JI[n]] = c_trunk
         reach_leg = 1.15 * (body.thigh + body.shank)
-        for foot in ("l_foot", "r_foot"):
-            consensus(foot, side_found, reach=(pos[JI[foot[0] + "_hip"]], reach_leg),
-                      z_range=(-0.2, mid_hip[2] + 0.2))
+        # feet from the pooled foot candidates (a view's labels swap when the legs
+        # cross in it), ordered left/right across the facing
+        consensus_pair(("l_foot", "r_foot"), side_found,
+                       tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"),
+                       side=fusion.left_of(facing), gate=False,
+                       z_range=(-0.2, mid_hip[2] + 0.2), **prm.feet_pairing)
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
                  if self.top is not None else 0.0)
@@ -424,6 +435,12 @@ class Engine:
             if prev is not None:
                 bad = ~np.all(np.isfinite(merged), axis=1)
                 merged[bad] = prev[bad]
+                step = merged - prev
+                ok = np.all(np.isfinite(step), axis=1) & ~bad
+                # constant velocity, damped and capped (a wrong frame must not fling
+                # the next prior far away)
+                step = np.clip(np.where(ok[:, None], step, 0.0), -0.3, 0.3)
+                self.velocity = prm.velocity_damping * step
             self.previous = merged
         return pos, conf
 

@@ -255,6 +255,9 @@ def consensus_pair(
     label_bonus: float = 0.25,
     side: np.ndarray | None = None,
     side_bonus: float = 1.0,
+    side_scale: float = 0.1,
+    prior_weight: float = 0.45,
+    prior_radius: float = 0.5,
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -265,13 +268,16 @@ def consensus_pair(
 
     Args:
         pools: camera -> (K, 2) candidate pixels (either label).
-        priors, reaches: per landmark (left first), as for :func:`consensus_point`.
+        priors, reaches: per landmark (left first), as for :func:`consensus_point`; an
+            assignment also loses ``prior_weight`` per ``prior_radius`` metres (at most
+            two) that each landmark moved from its prior.
         labels: camera -> (K,) int, 0 or 1 where the view labelled the candidate as the
             left or right landmark, -1 unlabelled: a confirming candidate whose label
             agrees adds ``label_bonus`` (labels count, but less than geometry).
-        side: (3,) the subject's left: an assignment that puts the left landmark 10 cm
-            or more to the left of the right one gains ``side_bonus`` and the mirror
-            one loses it (hands never cross over in the studio's motions: measured).
+        side: (3,) the subject's left: an assignment that puts the left landmark
+            ``side_scale`` metres or more to the left of the right one gains
+            ``side_bonus`` and the mirror one loses it, in proportion below that (in
+            the studio's motions the hands never cross over, the feet seldom: measured).
     Returns:
         (result_left, result_right), each as :func:`consensus_point` returns, or None.
     """
@@ -290,6 +296,9 @@ def consensus_pair(
             results[k] = r
             if r is not None:
                 score += len(r[2]) - 0.01 * r[1]
+                p = priors[k]
+                if p is not None and np.all(np.isfinite(p)):
+                    score -= prior_weight * min(np.linalg.norm(r[0] - p) / prior_radius, 2.0)
                 if tags is not None:
                     score += label_bonus * sum(tags[n][i] == k for n, i in r[2].items())
                 remaining = {n: np.delete(p, r[2][n], axis=0) if n in r[2] else p
@@ -301,7 +310,7 @@ def consensus_pair(
                             for n, t in tags.items()}
         if side is not None and results[0] is not None and results[1] is not None:
             gap = float(np.asarray(side) @ (results[0][0] - results[1][0]))
-            score += side_bonus * float(np.clip(gap / 0.1, -1.0, 1.0))
+            score += side_bonus * float(np.clip(gap / side_scale, -1.0, 1.0))
         if score > best_score:
             best, best_score = tuple(results), score
     return best
