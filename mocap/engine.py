@@ -79,8 +79,9 @@ class EngineParams:
     trunk_radius: float = 1.35
     flat_below: float = 1.1
     velocity_damping: float = 0.7
+    foot_search_below: float = 0.35
     feet_pairing: dict = field(default_factory=lambda: {
-        "label_bonus": 0.0, "side_bonus": 0.3, "side_scale": 0.1})
+        "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
 
     def __post_init__(self) -> None:
         if self.trunk not in TRUNK_METHODS:
@@ -279,11 +280,18 @@ class Engine:
             return put(name, r, c)
 
         def consensus_pair(names, cams, reaches, avoid=None, colour=False, side=None,
-                           gate=True, **kw):
+                           gate=True, low=None, **kw):
             pools, labels = {}, {}
             for n in cams:
                 got = [(records[n].features[f], k) for k, f in enumerate(names)
                        if f in records[n].features]
+                if low is not None and len(got) < len(names):
+                    # a view that lost a foot's label: its unlabelled contour maxima
+                    # below the height ``low`` (3,) projects to
+                    y = rig[n].project(low[None])[0, 1]
+                    for q in records[n].maxima:
+                        if q[1] > y and all(np.hypot(*(q - g[0])) > 6.0 for g in got):
+                            got.append((q, -1))
                 if got:
                     pools[n] = np.array([g[0] for g in got])
                     labels[n] = np.array([g[1] for g in got])
@@ -373,6 +381,11 @@ class Engine:
         consensus("head", side_found,
                   reach=(mid_hip, head_reach + 0.15, max(0.2, head_reach - 0.4)),
                   z_range=(mid_hip[2] + 0.1, 2.6))
+        if trunk_fit is not None and trunk_fit.top is not None and \
+                len(diag.views.get("head", ())) < 2:
+            # no contour maximum at the head (arms raised around it): the hull's top
+            pos[JI["head"]], conf[JI["head"]] = trunk_fit.top, 0.4
+            diag.views["head"] = ["hull"]
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
@@ -398,6 +411,7 @@ class Engine:
         consensus_pair(("l_foot", "r_foot"), side_found,
                        tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"),
                        side=fusion.left_of(facing), gate=False,
+                       low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
                        z_range=(-0.2, mid_hip[2] + 0.2), **prm.feet_pairing)
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
@@ -423,7 +437,8 @@ class Engine:
             diag.hand_mode[hand] = "none" if r is None else (
                 "top+side" if self.top.name in r[2] else "front") + f" (rule: {rule})"
         # tracking state
-        self.missed = 0 if np.all(np.isfinite(head)) else self.missed + 1
+        found = np.all(np.isfinite(head)) or trunk_fit is not None
+        self.missed = 0 if found else self.missed + 1
         t0 = time.perf_counter()
         self._limbs(pos, conf, diag)
         diag.timings["limbs"] = time.perf_counter() - t0

@@ -108,6 +108,9 @@ class Trunk:
         flatness: the spread along ``across`` over the spread along the third axis
             (1: a round trunk, says nothing about ``across``).
         points: how many grid points were inside the sphere.
+        top: (3,) the hull point farthest along ``up`` within ``top_radius`` of the
+            axis (the head's top, when the trunk is upright enough to hold one in the
+            grid), or None.
     """
 
     centre: np.ndarray
@@ -115,11 +118,13 @@ class Trunk:
     across: np.ndarray
     flatness: float
     points: int
+    top: np.ndarray | None = None
 
 
 def find_trunk(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], start: np.ndarray,
     radius: float, cell: float = 0.03, iterations: int = 4, min_points: int = 50,
+    top_beyond: float = 0.35, top_radius: float = 0.1,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -128,10 +133,11 @@ def find_trunk(
     the hull inside it has its centroid at the torso and its principal axes along the
     spine and the shoulders. Each iteration moves the sphere to the centroid of what
     it holds. None when the sphere holds fewer than ``min_points`` grid points.
+    The head's top is looked for beyond ``top_beyond`` metres along the axis.
     """
     half = radius + 0.25
     n = int(np.ceil(2 * half / cell)) | 1
-    zs = tuple(float(start[2]) + np.arange(-half, half + 1e-9, cell))
+    zs = tuple(float(start[2]) + np.arange(-half, half + 0.15 + 1e-9, cell))
     grid = SliceGrid((float(start[0]), float(start[1])), n, cell, zs)
     k, r, c = np.nonzero(hull_slices(rig, names, masks, grid))
     if len(k) < min_points:
@@ -149,4 +155,12 @@ def find_trunk(
     w, v = np.linalg.eigh(np.cov((inside - centre).T))
     up = v[:, 2] * (1.0 if v[2, 2] >= 0 else -1.0)
     flat = float(np.sqrt(w[1] / max(w[0], 1e-12)))
-    return Trunk(centre, up, v[:, 1], flat, len(inside))
+    d = pts - centre
+    along = d @ up
+    off = np.linalg.norm(d - along[:, None] * up, axis=1)
+    cand = (along > top_beyond) & (off < top_radius)
+    top = None
+    if cand.any():
+        i = int(np.argmax(np.where(cand, along, -np.inf)))
+        top = centre + along[i] * up + cell / 2 * up  # the cell's far side
+    return Trunk(centre, up, v[:, 1], flat, len(inside), top)
