@@ -46,7 +46,8 @@ class SliceGrid:
         return np.asarray(self.centre) + (ij - off) * self.cell
 
 
-_LATTICE = 9  # coarse lattice nodes per side, projected exactly
+_LATTICE = 5  # coarse lattice nodes per side, projected exactly (0.3 m apart: the
+# perspective and lens curvature between nodes stay under a tenth of a pixel)
 
 
 def _interp_matrix(n: int, m: int) -> np.ndarray:
@@ -74,7 +75,8 @@ def slice_maps(rig: Rig, names: Sequence[str], grid: SliceGrid) -> np.ndarray:
                    axis=1)
     px = rig.project(pts, names).reshape(len(names), len(grid.zs), m, m, 2)
     px = np.where(np.isfinite(px), px, -1e6)
-    fine = (a @ px.transpose(0, 4, 1, 2, 3) @ a.T).astype(np.float32)  # (C, 2, k, y, x)
+    a = a.astype(np.float32)
+    fine = a @ px.transpose(0, 4, 1, 2, 3).astype(np.float32) @ a.T  # (C, 2, k, y, x)
     return fine.reshape(len(names), 2, len(grid.zs) * grid.n, grid.n)
 
 
@@ -123,7 +125,8 @@ class Trunk:
 
 def find_trunk(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], start: np.ndarray,
-    radius: float, cell: float = 0.03, iterations: int = 4, min_points: int = 50,
+    radius: float, cell: float = 0.03, cell_z: float = 0.05, iterations: int = 4,
+    min_points: int = 30,
     top_beyond: float = 0.35, top_radius: float = 0.1,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
@@ -137,7 +140,7 @@ def find_trunk(
     """
     half = radius + 0.25
     n = int(np.ceil(2 * half / cell)) | 1
-    zs = tuple(float(start[2]) + np.arange(-half, half + 0.15 + 1e-9, cell))
+    zs = tuple(float(start[2]) + np.arange(-half, half + 0.15 + 1e-9, cell_z))
     grid = SliceGrid((float(start[0]), float(start[1])), n, cell, zs)
     k, r, c = np.nonzero(hull_slices(rig, names, masks, grid))
     if len(k) < min_points:
@@ -162,5 +165,5 @@ def find_trunk(
     top = None
     if cand.any():
         i = int(np.argmax(np.where(cand, along, -np.inf)))
-        top = centre + along[i] * up + cell / 2 * up  # the cell's far side
+        top = centre + (along[i] + cell_z / 2) * up  # the slab's far side
     return Trunk(centre, up, v[:, 1], flat, len(inside), top)

@@ -44,7 +44,7 @@ def test_kick_start_is_tracked(kick):
         assert med[n] < 120, (n, med[n])
     assert np.isfinite(est).all(axis=2).mean() > 0.95
     assert not any(d.lost for d in diags)
-    # the facing direction (top view's principal axis) follows the truth's
+    # the facing direction (across the hull's shoulder line) follows the truth's
     off = []
     for d, g in zip(diags, truth, strict=True):
         f = facing_from_shoulders(g)
@@ -107,3 +107,22 @@ def test_limb_methods_are_selectable_and_ik_is_the_baseline():
     est, truth, diags = run_studio("kick", 12, EngineParams(limb_method="ik"))
     # the IK baseline is what the diagnostics carry as 'ik' too
     np.testing.assert_allclose(est[-1, J["l_elbow"]], diags[-1].ik[0])
+
+
+def test_trunk_from_the_hull_beats_the_papers_trunk(kick):
+    """The hull's trunk (default) against the paper's (centroids + top view), both on
+    the same kick frames: mid-shoulder and mid-hip nearer the truth."""
+    with pytest.raises(ValueError, match="trunk"):
+        EngineParams(trunk="magic")
+    paper = run_studio("kick", 36, EngineParams(trunk="paper"))
+
+    def trunk_error(run):
+        est, truth, _ = run
+        mid = lambda p, a, b: 0.5 * (p[:, J[a]] + p[:, J[b]])  # noqa: E731
+        e = [np.linalg.norm(mid(est, f"l_{s}", f"r_{s}") - mid(truth, f"l_{s}", f"r_{s}"),
+                            axis=1) for s in ("shoulder", "hip")]
+        return np.nanmedian(np.concatenate(e))
+
+    hull_err, paper_err = trunk_error(kick), trunk_error(paper)
+    assert np.isfinite(paper[0]).all(axis=2).mean() > 0.9
+    assert hull_err < 0.05 and hull_err < paper_err, (hull_err, paper_err)

@@ -1,0 +1,97 @@
+"""Visual-hull slices and the trunk found in them, on solids drawn into the studio rig."""
+
+import cv2
+import numpy as np
+import pytest
+
+from mocap import hull
+from mocap.rig import Rig
+
+
+@pytest.fixture
+def rig(studio_rig_path):
+    return Rig.load(studio_rig_path)
+
+
+def ellipsoid_points(centre, axes, radii, n=40):
+    """Surface points of an ellipsoid with unit ``axes`` (3, 3) rows and ``radii``."""
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, n), np.linspace(0, np.pi, n // 2))
+    local = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], -1)
+    local = local.reshape(-1, 3) * radii
+    return np.asarray(centre) + local @ np.asarray(axes)
+
+
+def silhouettes(rig, solids):
+    """Each camera's exact silhouette of convex solids (lists of surface points)."""
+    masks = []
+    for cam in rig:
+        m = np.zeros((cam.size[1], cam.size[0]), np.uint8)
+        for pts in solids:
+            px = rig.project(pts, [cam.name])[0]
+            hull_px = cv2.convexHull(np.round(px).astype(np.int32))
+            cv2.fillConvexPoly(m, hull_px, 255)
+        masks.append(m)
+    return masks
+
+
+def tilted_frame(tilt_deg, yaw_deg):
+    """Rows: across (shoulder line), depth, up, for a trunk leaning forward by tilt."""
+    t, y = np.radians(tilt_deg), np.radians(yaw_deg)
+    across = np.array([np.cos(y), np.sin(y), 0.0])
+    fwd = np.array([-np.sin(y), np.cos(y), 0.0])
+    up = np.cos(t) * np.array([0, 0, 1.0]) + np.sin(t) * fwd
+    depth = np.cross(up, across)
+    return np.stack([across, depth, up])
+
+
+def test_slice_maps_match_the_exact_projection(rig):
+    grid = hull.SliceGrid((0.3, -0.2), 41, 0.03, (0.7, 1.1, 1.6))
+    maps = hull.slice_maps(rig, rig.names, grid)
+    ax = grid.axis()
+    x, y = np.meshgrid(ax + 0.3, ax - 0.2)
+    for k, z in enumerate(grid.zs):
+        pts = np.stack([x.ravel(), y.ravel(), np.full(x.size, z)], 1)
+        exact = rig.project(pts, rig.names)
+        rows = slice(k * grid.n, (k + 1) * grid.n)
+        approx = np.stack([maps[:, 0, rows].reshape(len(rig), -1),
+                           maps[:, 1, rows].reshape(len(rig), -1)], -1)
+        assert np.abs(exact - approx).max() < 1.0
+
+
+def test_hull_slice_of_a_box_is_the_box(rig):
+    c = np.array([0.2, 0.1, 1.0])
+    corners = c + np.array([[sx, sy, sz] for sx in (-0.15, 0.15) for sy in (-0.1, 0.1)
+                            for sz in (-0.3, 0.3)])
+    masks = silhouettes(rig, [corners])
+    grid = hull.SliceGrid((0.2, 0.1), 41, 0.02, (1.0, 1.5))
+    slab = hull.hull_slices(rig, rig.names, masks, grid)
+    xs = np.nonzero(slab[0].any(axis=0))[0]
+    ys = np.nonzero(slab[0].any(axis=1))[0]
+    # the box spans 30 x 20 cm: 15 x 10 cells, a cell of slack for the pixel edges
+    assert 14 <= len(xs) <= 17 and 9 <= len(ys) <= 12
+    assert not slab[1].any()  # 20 cm above the box: nothing
+
+
+@pytest.mark.parametrize("tilt, yaw", [(0, 0), (35, 60), (50, -120)])
+def test_find_trunk_recovers_a_leaning_trunk(rig, tilt, yaw):
+    frame = tilted_frame(tilt, yaw)
+    centre = np.array([0.1, -0.2, 1.15])
+    trunk = ellipsoid_points(centre, frame, [0.18, 0.11, 0.27])
+    head_centre = centre + frame[2] * 0.45
+    head = ellipsoid_points(head_centre, np.eye(3), [0.09, 0.09, 0.11])
+    masks = silhouettes(rig, [trunk, head])
+    start = centre + np.array([0.08, -0.05, -0.1])  # a frame's motion away
+    got = hull.find_trunk(rig, rig.names, masks, start, radius=0.35)
+    assert got is not None
+    assert np.linalg.norm(got.centre - centre) < 0.02
+    assert np.degrees(np.arccos(got.up @ frame[2])) < 4
+    assert np.degrees(np.arccos(abs(got.across @ frame[0]))) < 8
+    assert got.flatness > 1.3
+    assert got.top is not None
+    assert np.linalg.norm(got.top - (head_centre + 0.11 * frame[2])) < 0.04
+
+
+def test_find_trunk_without_a_person(rig):
+    masks = [np.zeros((c.size[1], c.size[0]), np.uint8) for c in rig]
+    assert hull.find_trunk(rig, rig.names, masks, np.array([0, 0, 1.0]), 0.35) is None
+    assert hull.hull_slices(rig, [], [], hull.SliceGrid((0, 0), 5, 0.1, (1.0,))).shape == (1, 5, 5)
