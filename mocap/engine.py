@@ -80,6 +80,8 @@ class EngineParams:
     flat_below: float = 1.1
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35
+    toe_tips: bool = True
+    head_radius: float = 0.3
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
 
@@ -171,6 +173,7 @@ class Engine:
         self.facing = self.arc_direction.copy()
         self.missed = 0
         self.frame = 0
+        self._limb_tips: dict[str, np.ndarray] = {}
         self.diagnostics = Diagnostics()
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
@@ -378,9 +381,12 @@ class Engine:
         diag.front, diag.side = choice.front, choice.side
         # the head top lies a trunk and a head above the pelvis (a raised hand does not)
         head_reach = 2 * body.shoulder_height + body.head_top_above_shoulders
-        consensus("head", side_found,
-                  reach=(mid_hip, head_reach + 0.15, max(0.2, head_reach - 0.4)),
-                  z_range=(mid_hip[2] + 0.1, 2.6))
+        reach = (mid_hip, head_reach + 0.15, max(0.2, head_reach - 0.4))
+        if trunk_fit is not None:
+            # up the hull's trunk axis, a head's nod away at most
+            reach = (trunk_fit.centre + trunk_fit.up * (
+                body.shoulder_height + body.head_top_above_shoulders), prm.head_radius)
+        consensus("head", side_found, reach=reach, z_range=(mid_hip[2] + 0.1, 2.6))
         if trunk_fit is not None and trunk_fit.top is not None and \
                 len(diag.views.get("head", ())) < 2:
             # no contour maximum at the head (arms raised around it): the hull's top
@@ -413,6 +419,18 @@ class Engine:
                        side=fusion.left_of(facing), gate=False,
                        low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
                        z_range=(-0.2, mid_hip[2] + 0.2), **prm.feet_pairing)
+        # the knees are searched from the contour's foot points (their circle was
+        # measured with them); the foot landmark is the toe tip
+        self._limb_tips = {f: pos[JI[f]].copy() for f in ("l_foot", "r_foot")}
+        if prm.toe_tips:
+            masks = {n: records[n].mask for n in side_found}
+            for foot in ("l_foot", "r_foot"):
+                p = pos[JI[foot]]
+                if np.all(np.isfinite(p)):
+                    # the shoe's front-most point, forward taken as the body's facing
+                    q = fusion.toe_tip(rig, masks, p, facing, diag.views.get(foot, ()))
+                    if q is not None and np.linalg.norm(q - p) < 0.08:
+                        pos[JI[foot]] = q
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
                  if self.top is not None else 0.0)
@@ -498,7 +516,7 @@ class Engine:
         sils = limbs.SilhouetteSet(self.rig, [c.name for c in cams], masks)
         prev = self.previous
         for k, (joint, root, tip, f1, f2) in enumerate(LIMB_CHAINS):
-            r, h = pos[JI[root]], pos[JI[tip]]
+            r, h = pos[JI[root]], self._limb_tips.get(tip, pos[JI[tip]])
             if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
                 continue
             circle = limbs.limb_circle(r, h, getattr(body, f1), getattr(body, f2))
