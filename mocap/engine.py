@@ -174,6 +174,7 @@ class Engine:
         self.missed = 0
         self.frame = 0
         self._limb_tips: dict[str, np.ndarray] = {}
+        self.feet_lost = False  # a foot was not found in the last frame
         self.diagnostics = Diagnostics()
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
@@ -414,11 +415,17 @@ class Engine:
         reach_leg = 1.15 * (body.thigh + body.shank)
         # feet from the pooled foot candidates (a view's labels swap when the legs
         # cross in it), ordered left/right across the facing
-        consensus_pair(("l_foot", "r_foot"), side_found,
-                       tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"),
-                       side=fusion.left_of(facing), gate=False,
-                       low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
-                       z_range=(-0.2, mid_hip[2] + 0.2), **prm.feet_pairing)
+        pairing = dict(prm.feet_pairing)
+        if self.feet_lost:
+            # a foot just found again: its prior is stale, and continuity must not
+            # decide which foot is which
+            pairing["prior_weight"] = 0.0
+        feet = consensus_pair(("l_foot", "r_foot"), side_found,
+                              tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"),
+                              side=fusion.left_of(facing), gate=False,
+                              low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
+                              z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
+        self.feet_lost = any(r is None for r in feet)
         # the knees are searched from the contour's foot points (their circle was
         # measured with them); the foot landmark is the toe tip
         self._limb_tips = {f: pos[JI[f]].copy() for f in ("l_foot", "r_foot")}
@@ -428,7 +435,16 @@ class Engine:
                 p = pos[JI[foot]]
                 if np.all(np.isfinite(p)):
                     # the shoe's front-most point, forward taken as the body's facing
-                    q = fusion.toe_tip(rig, masks, p, facing, diag.views.get(foot, ()))
+                    forward = facing
+                    if p[2] < 0.15:  # on the floor: the shoe's own direction
+                        names = [n for n in side_found] + (
+                            [self.top.name] if top_rec is not None else [])
+                        ax = hull.floor_blob_axis(rig, names, [records[n].mask for n in names],
+                                                  p[:2])
+                        if ax is not None:
+                            ax3 = np.array([ax[0], ax[1], 0.0])
+                            forward = ax3 if ax3 @ facing >= 0 else -ax3
+                    q = fusion.toe_tip(rig, masks, p, forward, diag.views.get(foot, ()))
                     if q is not None and np.linalg.norm(q - p) < 0.08:
                         pos[JI[foot]] = q
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])

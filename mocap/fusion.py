@@ -256,6 +256,7 @@ def consensus_pair(
     side: np.ndarray | None = None,
     side_bonus: float = 1.0,
     side_scale: float = 0.1,
+    side_slope: float = 0.0,
     prior_weight: float = 0.45,
     prior_radius: float = 0.5,
 ):
@@ -277,7 +278,9 @@ def consensus_pair(
         side: (3,) the subject's left: an assignment that puts the left landmark
             ``side_scale`` metres or more to the left of the right one gains
             ``side_bonus`` and the mirror one loses it, in proportion below that (in
-            the studio's motions the hands never cross over, the feet seldom: measured).
+            the studio's motions the hands never cross over, the feet seldom: measured);
+            ``side_scale`` grows by ``side_slope`` per metre the two are apart front to
+            back (a facing a few degrees off moves the gap of a fore-aft pair most).
     Returns:
         (result_left, result_right), each as :func:`consensus_point` returns, or None.
     """
@@ -309,8 +312,13 @@ def consensus_pair(
                     tags = {n: np.delete(t, r[2][n]) if n in r[2] else t
                             for n, t in tags.items()}
         if side is not None and results[0] is not None and results[1] is not None:
-            gap = float(np.asarray(side) @ (results[0][0] - results[1][0]))
-            score += side_bonus * float(np.clip(gap / side_scale, -1.0, 1.0))
+            d = results[0][0] - results[1][0]
+            gap = float(np.asarray(side) @ d)
+            # the facing's error moves the lateral gap in proportion to how far apart
+            # the two are front to back: a fore-aft pair's order says less
+            ahead = abs(float(np.cross(side, UP) @ d))
+            scale = side_scale + side_slope * ahead
+            score += side_bonus * float(np.clip(gap / scale, -1.0, 1.0))
         if score > best_score:
             best, best_score = tuple(results), score
     return best

@@ -167,3 +167,31 @@ def find_trunk(
         i = int(np.argmax(np.where(cand, along, -np.inf)))
         top = centre + (along[i] + cell_z / 2) * up  # the slab's far side
     return Trunk(centre, up, v[:, 1], flat, len(inside), top)
+
+
+def floor_blob_axis(
+    rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], near: np.ndarray,
+    half: float = 0.2, cell: float = 0.01, zs: Sequence[float] = (0.03, 0.06),
+    min_cells: int = 30,
+) -> np.ndarray | None:
+    """The long axis (2,) unit, sign-free, of the hull's region near the floor around
+    ``near`` (x, y) -- a shoe, seen mostly by the top camera: None when too little of
+    it is in the hull to tell or the region is round."""
+    n = int(np.ceil(2 * half / cell)) | 1
+    grid = SliceGrid((float(near[0]), float(near[1])), n, cell, tuple(zs))
+    cells = hull_slices(rig, names, masks, grid).any(axis=0).view(np.uint8)
+    count, labels = cv2.connectedComponents(cells, connectivity=8)
+    if count <= 1:
+        return None
+    centre = (n - 1) // 2
+    lab = int(labels[centre, centre])
+    if lab == 0:
+        return None
+    mo = cv2.moments((labels == lab).view(np.uint8), binaryImage=True)
+    if mo["m00"] < min_cells:
+        return None
+    cov = np.array([[mo["mu20"], mo["mu11"]], [mo["mu11"], mo["mu02"]]]) / mo["m00"]
+    w, v = np.linalg.eigh(cov)
+    if w[1] < 2.0 * max(w[0], 1e-12):  # long over short spread below sqrt(2)
+        return None
+    return v[:, 1]
