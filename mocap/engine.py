@@ -81,6 +81,9 @@ class EngineParams:
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35
     toe_tips: bool = True
+    skin_shoulder_gap: float = 0.38
+    toe_search_px: float = 10.0
+    toe_max_move: float = 0.08
     head_radius: float = 0.3
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
@@ -317,11 +320,14 @@ class Engine:
                         pts += list(r.colour_hands)
                         if pts:
                             skin[n] = np.array(pts)
+                    # a forearm's blob ends at the elbow too, an upper arm from its
+                    # shoulder: nothing that near either shoulder is taken for a hand
+                    pts, radii = avoid[0], np.full(len(avoid[0]), prm.skin_shoulder_gap)
                     other = res[1 - k]
-                    avoid_k = avoid
                     if other is not None:
-                        pts = np.vstack([avoid[0], other[0][None]])
-                        avoid_k = (pts, avoid[1])
+                        pts = np.vstack([pts, other[0][None]])
+                        radii = np.append(radii, avoid[1])
+                    avoid_k = (pts, radii)
                     res[k] = fusion.consensus_point(rig, skin, prm.max_stereo_error,
                                                     priors[k], reach=reaches[k],
                                                     avoid=avoid_k)
@@ -444,8 +450,9 @@ class Engine:
                         if ax is not None:
                             ax3 = np.array([ax[0], ax[1], 0.0])
                             forward = ax3 if ax3 @ facing >= 0 else -ax3
-                    q = fusion.toe_tip(rig, masks, p, forward, diag.views.get(foot, ()))
-                    if q is not None and np.linalg.norm(q - p) < 0.08:
+                    q = fusion.toe_tip(rig, masks, p, forward, diag.views.get(foot, ()),
+                                       radius=prm.toe_search_px)
+                    if q is not None and np.linalg.norm(q - p) < prm.toe_max_move:
                         pos[JI[foot]] = q
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)

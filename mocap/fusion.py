@@ -140,8 +140,8 @@ def consensus_point(
         reach: ``(centre (3,), radius m[, inner radius m])``: the point must lie within
             the sphere (a hand within arm's reach of its shoulder) and outside the
             inner one (a hand tip cannot touch its own shoulder).
-        avoid: ``(points (M, 3), radius m)``: places the point cannot be (a hand tip
-            is not at either shoulder, where skin blobs also end).
+        avoid: ``(points (M, 3), radius m or (M,) radii)``: places the point cannot
+            be (a hand tip is not at either shoulder, where skin blobs also end).
         rays: camera -> (origins (K, 3), unit directions (K, 3)) of the candidates,
             when the caller has them already (see :func:`candidate_rays`).
         z_range: heights (metres) the point may have.
@@ -186,8 +186,12 @@ def consensus_point(
         pts_avoid = np.asarray(avoid[0], dtype=np.float64).reshape(-1, 3)
         pts_avoid = pts_avoid[np.all(np.isfinite(pts_avoid), axis=1)]
         if len(pts_avoid):
-            d = np.linalg.norm(props[:, None] - pts_avoid[None], axis=2).min(axis=1)
-            valid &= d > avoid[1]
+            radii = np.broadcast_to(np.asarray(avoid[1], dtype=np.float64),
+                                    (len(np.asarray(avoid[0]).reshape(-1, 3)),))
+            radii = radii[np.all(np.isfinite(np.asarray(avoid[0], dtype=np.float64)
+                                             .reshape(-1, 3)), axis=1)]
+            d = np.linalg.norm(props[:, None] - pts_avoid[None], axis=2)
+            valid &= np.all(d > radii[None], axis=1)
     if not valid.any():
         return None
     # more confirming views win; among proposals as well confirmed, the one nearer the
