@@ -322,11 +322,13 @@ class Engine:
                             skin[n] = np.array(pts)
                     # a forearm's blob ends at the elbow too, an upper arm from its
                     # shoulder: nothing that near either shoulder is taken for a hand
-                    pts, radii = avoid[0], np.full(len(avoid[0]), prm.skin_shoulder_gap)
+                    pts = avoid[0]
+                    radii = np.maximum(np.asarray(avoid[1], dtype=np.float64),
+                                       prm.skin_shoulder_gap * (np.arange(len(pts)) < 2))
                     other = res[1 - k]
                     if other is not None:
                         pts = np.vstack([pts, other[0][None]])
-                        radii = np.append(radii, avoid[1])
+                        radii = np.append(radii, fold_arm)
                     avoid_k = (pts, radii)
                     res[k] = fusion.consensus_point(rig, skin, prm.max_stereo_error,
                                                     priors[k], reach=reaches[k],
@@ -465,7 +467,9 @@ class Engine:
         fold_arm = 0.8 * abs(body.forearm - body.upper_arm)
         hands = consensus_pair(("l_hand", "r_hand"), hand_views,
                                tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr"),
-                               avoid=(pos[[JI["l_shoulder"], JI["r_shoulder"]]], fold_arm),
+                               avoid=(pos[[JI["l_shoulder"], JI["r_shoulder"],
+                                           JI["l_foot"], JI["r_foot"]]],
+                                      np.array([fold_arm, fold_arm, 0.15, 0.15])),
                                colour=True, side=fusion.left_of(facing))
         for hand, r in zip(("l_hand", "r_hand"), hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...

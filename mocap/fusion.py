@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.body import Body
-from mocap.rig import Camera, Rig, closest_point_midpoint, dlt_points
+from mocap.rig import Camera, Rig, closest_point_midpoint
 from mocap.views import ViewRecord
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -208,7 +208,8 @@ def consensus_point(
     score = np.where(valid, score, -np.inf)
     best = int(np.argmax(score))
     used = {names[v]: int(which[v, best]) for v in range(len(names)) if inl[v, best]}
-    point = refine_point(rig, {n: rays[n][1][k] for n, k in used.items()})
+    point = refine_point(np.stack([rays[n][0][k] for n, k in used.items()]),
+                         np.stack([rays[n][1][k] for n, k in used.items()]))
     e = None
     if point is not None and not (
         reach is not None and np.all(np.isfinite(reach[0]))
@@ -231,20 +232,21 @@ def candidate_rays(rig: Rig, observations: dict[str, np.ndarray]) -> dict:
     return out
 
 
-def refine_point(rig: Rig, directions: dict[str, np.ndarray]) -> np.ndarray | None:
-    """Linear triangulation (DLT) from world ray directions (3,) per camera (>= 2)."""
+def refine_point(origins: np.ndarray, directions: np.ndarray) -> np.ndarray | None:
+    """The point nearest (least squares) to rays (V >= 2) with ``origins`` (V, 3) and
+    unit ``directions`` (V, 3); None when the rays are parallel or it lies behind one."""
     if len(directions) < 2:
         return None
-    P, norm = [], []
-    for n, d in directions.items():
-        cam = rig[n]
-        dc = cam.R @ d
-        if dc[2] <= 1e-9:
-            return None
-        P.append(np.hstack([cam.R, cam.t[:, None]]))
-        norm.append(dc[:2] / dc[2])
-    point = dlt_points(np.stack(P), np.stack(norm)[:, None, :])[0]
-    return point if np.all(np.isfinite(point)) else None
+    d, o = directions, origins
+    # sum over rays of (I - d d^T) p = (I - d d^T) o
+    a = len(d) * np.eye(3) - d.T @ d
+    b = o.sum(axis=0) - d.T @ np.einsum("vi,vi->v", d, o)
+    if abs(np.linalg.det(a)) < 1e-9:
+        return None
+    point = np.linalg.solve(a, b)
+    if np.any(np.einsum("vi,vi->v", point - origins, directions) <= 0):
+        return None
+    return point
 
 
 def consensus_pair(
@@ -288,18 +290,30 @@ def consensus_pair(
     Returns:
         (result_left, result_right), each as :func:`consensus_point` returns, or None.
     """
+    full = {n: np.asarray(p, dtype=np.float64).reshape(-1, 2) for n, p in pools.items()}
+    full_rays = candidate_rays(rig, full)
+    full_tags = {n: np.asarray(labels[n]) for n in full} if labels is not None else None
+
+    def one(k, remaining, rays, tags):
+        bonus = ({n: np.where(t == k, label_bonus, 0.0) for n, t in tags.items()}
+                 if tags is not None else None)
+        return consensus_point(rig, remaining, threshold, priors[k], reach=reaches[k],
+                               avoid=avoid, rays=rays, z_range=z_range, bonus=bonus)
+
+    # each landmark alone on the whole pool; when they do not compete for a candidate,
+    # either order gives these same two (the best of a pool is the best of any part
+    # of it that still holds it)
+    first = [one(k, full, full_rays, full_tags) for k in (0, 1)]
+    if first[0] is None or first[1] is None or not any(
+            first[1][2].get(n) == i for n, i in first[0][2].items()):
+        return tuple(first)
     best, best_score = (None, None), -1.0
     for order in ((0, 1), (1, 0)):
         results: list = [None, None]
-        remaining = {n: np.asarray(p, dtype=np.float64).reshape(-1, 2) for n, p in pools.items()}
-        rays = candidate_rays(rig, remaining)
-        tags = {n: np.asarray(labels[n]) for n in remaining} if labels is not None else None
+        remaining, rays, tags = full, full_rays, full_tags
         score = 0.0
-        for k in order:
-            bonus = ({n: np.where(t == k, label_bonus, 0.0) for n, t in tags.items()}
-                     if tags is not None else None)
-            r = consensus_point(rig, remaining, threshold, priors[k], reach=reaches[k],
-                                avoid=avoid, rays=rays, z_range=z_range, bonus=bonus)
+        for step, k in enumerate(order):
+            r = first[k] if step == 0 else one(k, remaining, rays, tags)
             results[k] = r
             if r is not None:
                 score += len(r[2]) - 0.01 * r[1]
