@@ -432,7 +432,7 @@ class Rig:
             self._stack[key] = params
         R, t, K, dist = params
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        xc = np.einsum("cij,nj->cni", R, pts) + t[:, None, :]  # (C, N, 3)
+        xc = pts @ R.transpose(0, 2, 1) + t[:, None, :]  # (C, N, 3); matmul: 10x einsum
         z = xc[..., 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             x = np.where(z > 1e-9, xc[..., 0] / z, np.nan)
