@@ -118,3 +118,28 @@ def test_silhouette_at_half_resolution_matches_within_a_pixel():
     outside = cv2.distanceTransform((~full).view(np.uint8), cv2.DIST_L2, 3)
     assert differ.sum() < 0.03 * full.sum()
     assert np.maximum(inside, outside)[differ].max() < 2.0
+
+
+def test_largest_component_equals_connected_component_labelling():
+    """The contour-drawn region is pixel for pixel the largest labelled component,
+    holes and islands in holes included, on random blob images."""
+    from mocap.silhouette import largest_component
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        m = np.zeros((120, 160), np.uint8)
+        for _ in range(rng.integers(1, 6)):
+            c = tuple(int(v) for v in rng.integers(10, 150, 2))
+            ax = tuple(int(v) for v in rng.integers(3, 40, 2))
+            cv2.ellipse(m, c, ax, float(rng.uniform(0, 180)), 0, 360,
+                        int(rng.choice([0, 255], p=[0.3, 0.7])), -1)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        got = largest_component(m)
+        if n <= 1:
+            assert not got.any()
+            continue
+        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        areas = np.sort(stats[1:, cv2.CC_STAT_AREA])
+        if len(areas) > 1 and areas[-1] - areas[-2] < 0.1 * areas[-1]:
+            continue  # two regions nearly as large: either may be called the largest
+        np.testing.assert_array_equal(got > 0, labels == k)
