@@ -29,7 +29,8 @@ from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
 from mocap.rig import Rig
 from mocap.silhouette import Background, SilhouetteParams
-from mocap.views import ViewAnalyzer, ViewRecord, view_hints
+from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewAnalyzer, ViewRecord
+from mocap.workers import ViewWorker
 
 LIMB_METHODS = ("paper", "bones", "ik")
 
@@ -52,6 +53,9 @@ class EngineParams:
             not trusted.
         lost_after: frames without a head estimate before tracking is declared lost.
         threads: threads for the per-camera analysis (1: all in the calling thread).
+        processes: 2 analyses every other side camera in a child process
+            (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
+            close the engine (or use ``with``) to stop it.
         round_below: top-view elongation under which the body's direction is not
             updated (fully trusted from ``round_below + 0.4``).
         min_hand_views: a hand seen by fewer views is believed only within
@@ -72,6 +76,7 @@ class EngineParams:
     max_stereo_error: float = 12.0
     lost_after: int = 3
     threads: int = 2
+    processes: int = 1
     round_below: float = 1.25
     min_hand_views: int = 3
     pair_radius: float = 0.25
@@ -182,6 +187,13 @@ class Engine:
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
         self._pool = ThreadPoolExecutor(self.params.threads) if self.params.threads > 1 else None
+        # ... or every other side camera in a child process (the lock does not bind it)
+        self._worker = None
+        if self.params.processes > 1:
+            mine = [(c.name, c.role) for c in sides[0::2]]
+            self._worker = ViewWorker(mine, backgrounds, silhouette_params)
+            for name, _ in mine:
+                del self.analyzers[name]
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
@@ -190,6 +202,23 @@ class Engine:
         self.missed = 0
         for a in self.analyzers.values():
             a.previous = {}
+        if self._worker is not None:
+            self._worker.reset()
+
+    def close(self) -> None:
+        """Stop the analysis process and threads, if any (the engine is then unusable)."""
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self) -> Engine:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     # --- per frame ----------------------------------------------------------------
 
@@ -197,7 +226,15 @@ class Engine:
         """The previous pose projected into every view (none before the first pose)."""
         if self.previous is None:
             return {}
-        return {cam.name: view_hints(cam, self.previous) for cam in self.rig}
+        # all views in one projection (what view_hints does camera by camera)
+        feats = [JI[n] for n in SIDE_FEATURES]
+        px = self.rig.project(self.previous[feats])  # (C, 5, 2)
+        out = {}
+        for cam, p in zip(self.rig, px, strict=True):
+            names = TOP_FEATURES if cam.role == "top" else SIDE_FEATURES
+            out[cam.name] = {n: p[SIDE_FEATURES.index(n)] if np.all(np.isfinite(
+                p[SIDE_FEATURES.index(n)])) else None for n in names}
+        return out
 
     def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:
         """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set.
@@ -206,15 +243,20 @@ class Engine:
         so this could run in another process (see :mod:`app.distributed`).
         """
         hints = self._hints()
-        todo = [(c.name, frames.get(c.name)) for c in self.rig if frames.get(c.name) is not None]
+        if self._worker is not None:
+            self._worker.submit(frames, hints)
+        todo = [(c.name, frames.get(c.name)) for c in self.rig
+                if c.name in self.analyzers and frames.get(c.name) is not None]
 
         def one(item):
             name, img = item
             return name, self.analyzers[name].analyze(img, hints.get(name))
 
-        if self._pool is None:
-            return dict(map(one, todo))
-        return dict(self._pool.map(one, todo))
+        out = dict(map(one, todo)) if self._pool is None else dict(self._pool.map(one, todo))
+        if self._worker is None:
+            return out
+        out.update(self._worker.collect())
+        return {c.name: out[c.name] for c in self.rig if c.name in out}
 
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.

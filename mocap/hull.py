@@ -16,6 +16,7 @@ a few centimetres.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -50,6 +51,7 @@ _LATTICE = 5  # coarse lattice nodes per side, projected exactly (0.3 m apart: t
 # perspective and lens curvature between nodes stay under a tenth of a pixel)
 
 
+@functools.lru_cache(maxsize=16)
 def _interp_matrix(n: int, m: int) -> np.ndarray:
     """(n, m) weights interpolating m evenly spaced nodes onto n evenly spaced points
     spanning the same interval (both ends exact)."""
@@ -59,6 +61,8 @@ def _interp_matrix(n: int, m: int) -> np.ndarray:
     a = np.zeros((n, m))
     a[np.arange(n), k] = 1.0 - f
     a[np.arange(n), k + 1] = f
+    a = a.astype(np.float32)
+    a.setflags(write=False)  # shared by the cache
     return a
 
 
@@ -75,8 +79,8 @@ def slice_maps(rig: Rig, names: Sequence[str], grid: SliceGrid) -> np.ndarray:
                    axis=1)
     px = rig.project(pts, names).reshape(len(names), len(grid.zs), m, m, 2)
     px = np.where(np.isfinite(px), px, -1e6)
-    a = a.astype(np.float32)
-    fine = a @ px.transpose(0, 4, 1, 2, 3).astype(np.float32) @ a.T  # (C, 2, k, y, x)
+    lattice = np.ascontiguousarray(px.transpose(0, 4, 1, 2, 3), dtype=np.float32)
+    fine = a @ lattice @ a.T  # (C, 2, k, y, x), contiguous
     return fine.reshape(len(names), 2, len(grid.zs) * grid.n, grid.n)
 
 

@@ -126,3 +126,27 @@ def test_trunk_from_the_hull_beats_the_papers_trunk(kick):
     hull_err, paper_err = trunk_error(kick), trunk_error(paper)
     assert np.isfinite(paper[0]).all(axis=2).mean() > 0.9
     assert hull_err < 0.05 and hull_err < paper_err, (hull_err, paper_err)
+
+
+def test_engine_with_an_analysis_process_gives_the_same_poses():
+    """processes=2 analyses every other side camera in a child process: the same poses
+    bit for bit, the worker follows resets, and closing stops it."""
+    from app.studio import Studio
+
+    rig, body = Rig.load("configs/studio.yaml"), Body.default()
+    with Studio(rig, body, program="kick", seed=3) as st:
+        bgs = st.backgrounds()
+        frames = [st.next_frames() for _ in range(14)]
+    frames[6] = {n: (None if n == "h2" else img) for n, img in frames[6].items()}
+    one = Engine(rig, body, bgs, EngineParams(processes=1))
+    with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
+        assert two._worker is not None and set(two.analyzers) == {"h1", "h3", "top"}
+        for k, f in enumerate(frames):
+            if k == 9:  # both forget the track
+                one.reset()
+                two.reset()
+            a, b = one.process(f), two.process(f)
+            np.testing.assert_array_equal(a.positions, b.positions)
+            assert list(one.diagnostics.records) == list(two.diagnostics.records)
+        worker = two._worker
+    assert two._worker is None and worker._proc is None

@@ -2,8 +2,9 @@
 
 Frames come from the virtual studio (or ``--take``), rendered once before timing. Each
 frame set goes through the whole engine; per-stage times come from the engine's own
-diagnostics. The floor is the cost of merely reading the six frames: one
-``cv2.absdiff`` of each view against its background, timed in the same run.
+diagnostics (summed over views, wherever they ran). The floor is the cost of merely
+reading the six frames: one ``cv2.absdiff`` of each view against its background, timed
+in the same run.
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--frames", type=int, default=60, help="distinct frame sets (default 60)")
     p.add_argument("--repeat", type=int, default=2, help="passes over them (default 2)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
+    p.add_argument("--processes", type=int, default=2, choices=(1, 2),
+                   help="2: every other side camera analysed in a child process, using "
+                        "both cores (default %(default)s)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -58,24 +62,25 @@ def _take_frames(path, n):
     return take.rig, bgs, frames
 
 
-def measure(rig, body, backgrounds, frames, repeat, limbs) -> dict:
+def measure(rig, body, backgrounds, frames, repeat, limbs, processes=1) -> dict:
     import cv2
 
     engine_ms, floor_ms = [], []
     stages = {s: [] for s in STAGES}
     for _ in range(repeat):
-        engine = Engine(rig, body, backgrounds, EngineParams(limb_method=limbs))
-        for f in frames:
-            t0 = time.perf_counter()
-            for name, img in f.items():
-                cv2.absdiff(img, backgrounds[name])
-            t1 = time.perf_counter()
-            engine.process(f)
-            t2 = time.perf_counter()
-            floor_ms.append(1000 * (t1 - t0))
-            engine_ms.append(1000 * (t2 - t1))
-            for s in STAGES:
-                stages[s].append(1000 * engine.diagnostics.timings.get(s, 0.0))
+        with Engine(rig, body, backgrounds,
+                    EngineParams(limb_method=limbs, processes=processes)) as engine:
+            for f in frames:
+                t0 = time.perf_counter()
+                for name, img in f.items():
+                    cv2.absdiff(img, backgrounds[name])
+                t1 = time.perf_counter()
+                engine.process(f)
+                t2 = time.perf_counter()
+                floor_ms.append(1000 * (t1 - t0))
+                engine_ms.append(1000 * (t2 - t1))
+                for s in STAGES:
+                    stages[s].append(1000 * engine.diagnostics.timings.get(s, 0.0))
     med = float(np.median(engine_ms))
     return {
         "views": len(rig),
@@ -88,6 +93,7 @@ def measure(rig, body, backgrounds, frames, repeat, limbs) -> dict:
         "ratio_to_floor": med / max(float(np.median(floor_ms)), 1e-9),
         "stages_ms": {s: float(np.median(v)) for s, v in stages.items()},
         "limbs": limbs,
+        "processes": processes,
     }
 
 
@@ -98,12 +104,13 @@ def run(args) -> int:
     else:
         rig = Rig.load(args.rig)
         backgrounds, frames = _studio_frames(rig, body, args.motion, args.frames)
-    result = measure(rig, body, backgrounds, frames, args.repeat, args.limbs)
+    result = measure(rig, body, backgrounds, frames, args.repeat, args.limbs, args.processes)
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
     w, h = result["size"]
-    print(f"engine on {result['views']} views of {w}x{h}, {result['frames']} frame sets:")
+    print(f"engine on {result['views']} views of {w}x{h}, {result['frames']} frame sets, "
+          f"{result['processes']} process(es):")
     print(f"  engine   {result['engine_ms']:7.2f} ms median ({result['engine_fps']:.0f} fps), "
           f"p95 {result['engine_p95_ms']:.2f} ms")
     print(f"  floor    {result['floor_ms']:7.2f} ms (cv2.absdiff of each view)  "

@@ -1,0 +1,147 @@
+"""The per-camera analysis of some cameras in a child process.
+
+The paper gave each camera its own PC. Here the views are independent too, but in one
+Python process the analysis is bound by the interpreter lock (threads did not help:
+measured), so :class:`ViewWorker` runs the :class:`~mocap.views.ViewAnalyzer` of some
+cameras in a spawned child while the engine analyses the others. Images go in and
+silhouettes come back through shared memory; the small 2D records through a pipe. The
+records are the same as the in-process analysis gives, bit for bit.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Mapping, Sequence
+from multiprocessing import shared_memory
+
+import numpy as np
+
+from mocap.silhouette import Background, SilhouetteParams
+from mocap.views import ViewAnalyzer, ViewRecord
+
+
+def _child(conn, cameras, plates, params, in_name, out_name, shape) -> None:
+    shm_in = shared_memory.SharedMemory(name=in_name)
+    shm_out = shared_memory.SharedMemory(name=out_name)
+    images = np.ndarray((len(cameras), *shape, 3), np.uint8, buffer=shm_in.buf)
+    masks = np.ndarray((len(cameras), *shape), np.uint8, buffer=shm_out.buf)
+    analyzers = [ViewAnalyzer(name, role, Background.from_plate(plate), params)
+                 for (name, role), plate in zip(cameras, plates, strict=True)]
+    conn.send("ready")
+    try:
+        while True:
+            msg = conn.recv()
+            if msg is None:
+                break
+            if msg == "reset":
+                for a in analyzers:
+                    a.previous = {}
+                continue
+            present, hints = msg
+            out = {}
+            for i, a in enumerate(analyzers):
+                if not present[i]:
+                    continue
+                rec = a.analyze(images[i], hints.get(a.camera))
+                if rec.mask is not None:
+                    masks[i] = rec.mask
+                    rec.mask = None  # travels through shared memory
+                out[a.camera] = rec
+            conn.send(out)
+    finally:
+        del images, masks
+        shm_in.close()
+        shm_out.close()
+        conn.close()
+
+
+class ViewWorker:
+    """ViewAnalyzers of ``cameras`` ((name, role) pairs) in a child process.
+
+    Call :meth:`submit` with a frame set (and the analysis hints), do other work, then
+    :meth:`collect` the records. Close it (or use ``with``).
+    """
+
+    def __init__(
+        self,
+        cameras: Sequence[tuple[str, str]],
+        plates: Mapping[str, np.ndarray],
+        params: SilhouetteParams | None = None,
+    ) -> None:
+        self.cameras = [(str(n), str(r)) for n, r in cameras]
+        shapes = {plates[n].shape[:2] for n, _ in self.cameras}
+        if len(shapes) != 1:
+            raise ValueError(f"ViewWorker: cameras {[n for n, _ in self.cameras]} differ "
+                             f"in image size {sorted(shapes)}; give each size its own worker")
+        self.shape = shapes.pop()
+        k, (h, w) = len(self.cameras), self.shape
+        self._in = shared_memory.SharedMemory(create=True, size=k * h * w * 3)
+        self._out = shared_memory.SharedMemory(create=True, size=k * h * w)
+        self._images = np.ndarray((k, h, w, 3), np.uint8, buffer=self._in.buf)
+        self._masks = np.ndarray((k, h, w), np.uint8, buffer=self._out.buf)
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(
+            target=_child, daemon=True,
+            args=(child, self.cameras, [np.asarray(plates[n]) for n, _ in self.cameras],
+                  params, self._in.name, self._out.name, self.shape))
+        self._proc.start()
+        child.close()
+        if self._conn.recv() != "ready":
+            raise RuntimeError("ViewWorker: the child process did not start")
+        self._pending: list[bool] | None = None
+
+    def submit(self, frames: Mapping[str, np.ndarray | None], hints: Mapping[str, dict]) -> None:
+        """Hand over one frame set; the images are copied, the caller may reuse them."""
+        present = []
+        for i, (name, _) in enumerate(self.cameras):
+            img = frames.get(name)
+            present.append(img is not None)
+            if img is not None:
+                self._images[i] = img
+        self._conn.send((present, {n: hints[n] for n, _ in self.cameras if n in hints}))
+        self._pending = present
+
+    def collect(self) -> dict[str, ViewRecord]:
+        """The records of the frame set last submitted (silhouettes copied out)."""
+        if self._pending is None:
+            raise RuntimeError("ViewWorker.collect: nothing was submitted")
+        out = self._conn.recv()
+        for i, (name, _) in enumerate(self.cameras):
+            if name in out:
+                out[name].mask = self._masks[i].copy()
+        self._pending = None
+        return out
+
+    def reset(self) -> None:
+        """Forget the tracked feature positions (the engine re-initialises)."""
+        self._conn.send("reset")
+
+    def close(self) -> None:
+        if self._proc is None:
+            return
+        try:
+            self._conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self._proc.join(timeout=5)
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc = None
+        self._conn.close()
+        del self._images, self._masks
+        for shm in (self._in, self._out):
+            shm.close()
+            shm.unlink()
+
+    def __enter__(self) -> ViewWorker:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
