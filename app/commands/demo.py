@@ -31,6 +31,9 @@ def register(sub) -> None:
                    help="process every frame, however slow (no real-time clock)")
     p.add_argument("--threads", type=int, default=1,
                    help="engine threads for the per-camera analysis (default 1)")
+    p.add_argument("--processes", type=int, default=1, choices=(1, 2),
+                   help="2: part of the engine's per-camera analysis in a child process "
+                        "(default 1: the studio's process already takes the other core)")
     p.add_argument("--size", default="640x360", help="scene picture size (default 640x360)")
     p.set_defaults(func=run)
 
@@ -82,7 +85,8 @@ def run(args) -> int:
     # the studio renders the next frame in its own process while this one runs the
     # engine, the physics and the picture: two cores, two processes
     studio = StudioProcess(rig, body, program=args.program, seed=args.seed)
-    engine = Engine(rig, body, studio.backgrounds(), EngineParams(threads=args.threads))
+    engine = Engine(rig, body, studio.backgrounds(),
+                    EngineParams(threads=args.threads, processes=args.processes))
     config = PhysicsConfig.load()
     if config.time.frame_fps != rig.fps:
         raise ValueError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
@@ -120,6 +124,7 @@ def run(args) -> int:
                             until=(lambda: window.closed) if window is not None else None)
     finally:
         studio.close()
+        engine.close()
         poses_out.close()
         video.close()
         if window is not None:
