@@ -52,7 +52,8 @@ class EngineParams:
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
         lost_after: frames without a head estimate before tracking is declared lost.
-        threads: threads for the per-camera analysis (1: all in the calling thread).
+        threads: threads for the per-camera analysis (1: all in the calling thread;
+            measured: no faster, the interpreter lock binds the analysis).
         processes: 2 analyses every other side camera in a child process
             (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
             close the engine (or use ``with``) to stop it.
@@ -69,6 +70,21 @@ class EngineParams:
             the trunk's length).
         flat_below: trunk flatness under which the hull's shoulder line does not
             update the facing (fully trusted from ``flat_below + 0.3``).
+        head_radius: metres from the hull trunk's axis end (a trunk and a head above
+            the torso) within which the head top must lie.
+        velocity_damping: the priors of the next frame are the positions moved by
+            this share of their last step (constant velocity, damped).
+        foot_search_below: height (m) under which a view that lost a foot's label
+            offers its unlabelled contour maxima as foot candidates.
+        feet_pairing: keyword arguments of :func:`mocap.fusion.consensus_pair` for
+            the feet (the views' 2D labels count for nothing: they swap as legs cross
+            in a view; left/right across the facing a little).
+        toe_tips: move each foot point to the shoe's front-most silhouette pixel
+            (the landmark is the toe tip; the contour's farthest point lies lower and
+            further back: measured 30-40 mm), searching ``toe_search_px`` around it and
+            moving it at most ``toe_max_move`` m.
+        skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
+            shoulder is the elbow end of a forearm, not a hand.
     """
 
     limb_method: str = "bones"
