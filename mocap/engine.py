@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import fusion, hull, limbs
+from mocap import fusion, hull, legs, limbs
 from mocap.body import Body
-from mocap.metrics import LIMB_CHAINS, ik_pole
+from mocap.metrics import LIMB_CHAINS
 from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
 from mocap.rig import Rig
@@ -197,7 +197,6 @@ class Engine:
         self.facing = self.arc_direction.copy()
         self.missed = 0
         self.frame = 0
-        self._limb_tips: dict[str, np.ndarray] = {}
         self.feet_lost = False  # a foot was not found in the last frame
         self.diagnostics = Diagnostics()
         # the views are independent (the paper ran one PC per camera): analyse them on
@@ -206,9 +205,9 @@ class Engine:
         # ... or every other side camera in a child process (the lock does not bind it)
         self._worker = None
         if self.params.processes > 1:
-            mine = [(c.name, c.role) for c in sides[0::2]]
-            self._worker = ViewWorker(mine, backgrounds, silhouette_params)
-            for name, _ in mine:
+            mine = [c.name for c in sides[0::2]]
+            self._worker = ViewWorker(rig, body, mine, backgrounds, silhouette_params)
+            for name in mine:
                 del self.analyzers[name]
 
     def reset(self) -> None:
@@ -492,28 +491,30 @@ class Engine:
                               low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
                               z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
         self.feet_lost = any(r is None for r in feet)
-        # the knees are searched from the contour's foot points (their circle was
-        # measured with them); the foot landmark is the toe tip
-        self._limb_tips = {f: pos[JI[f]].copy() for f in ("l_foot", "r_foot")}
-        if prm.toe_tips:
-            masks = {n: records[n].mask for n in side_found}
-            for foot in ("l_foot", "r_foot"):
-                p = pos[JI[foot]]
-                if np.all(np.isfinite(p)):
-                    # the shoe's front-most point, forward taken as the body's facing
-                    forward = facing
-                    if p[2] < 0.15:  # on the floor: the shoe's own direction
-                        names = [n for n in side_found] + (
-                            [self.top.name] if top_rec is not None else [])
-                        ax = hull.floor_blob_axis(rig, names, [records[n].mask for n in names],
-                                                  p[:2])
-                        if ax is not None:
-                            ax3 = np.array([ax[0], ax[1], 0.0])
-                            forward = ax3 if ax3 @ facing >= 0 else -ax3
-                    q = fusion.toe_tip(rig, masks, p, forward, diag.views.get(foot, ()),
-                                       radius=prm.toe_search_px)
-                    if q is not None and np.linalg.norm(q - p) < prm.toe_max_move:
-                        pos[JI[foot]] = q
+        # the legs are finished (knees on their circles, toe tips) while the hands are
+        # found: in the analysis process when there is one. The knees are searched
+        # from the contour's foot points (their circle was measured with them); the
+        # foot landmark is the toe tip.
+        found = [c.name for c in rig if c.name in records and records[c.name].found]
+        feet_idx = [JI["l_foot"], JI["r_foot"]]
+        job = {
+            "found": found, "pos": pos.copy(), "previous": prev, "facing": self.facing,
+            "method": prm.limb_method,
+            "tips": {f: pos[JI[f]].copy() for f in ("l_foot", "r_foot")},
+            "feet": pos[feet_idx].copy(), "toe_tips": prm.toe_tips,
+            "views": (diag.views.get("l_foot", []), diag.views.get("r_foot", [])),
+            "side": side_found,
+            "floor": side_found + ([self.top.name] if top_rec is not None else []),
+            "search_px": prm.toe_search_px, "max_move": prm.toe_max_move,
+        }
+        t_legs = time.perf_counter()
+        if self._worker is not None:
+            self._worker.submit_legs(job, {n: records[n].mask for n in found
+                                           if n in self.analyzers})
+            legs_out = None
+        else:
+            legs_out = legs.finish_legs(rig, body, {n: records[n].mask for n in found}, job)
+        t_legs = time.perf_counter() - t_legs
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
                  if self.top is not None else 0.0)
@@ -540,11 +541,23 @@ class Engine:
             diag.hand_mode[hand] = "none" if r is None else (
                 "top+side" if self.top.name in r[2] else "front") + f" (rule: {rule})"
         # tracking state
-        found = np.all(np.isfinite(head)) or trunk_fit is not None
-        self.missed = 0 if found else self.missed + 1
+        seen = np.all(np.isfinite(head)) or trunk_fit is not None
+        self.missed = 0 if seen else self.missed + 1
         t0 = time.perf_counter()
-        self._limbs(pos, conf, diag)
-        diag.timings["limbs"] = time.perf_counter() - t0
+        sils = limbs.SilhouetteSet(rig, found, [records[n].mask for n in found])
+        joints = {k: legs.limb_joint(k, body, pos, {}, prev, self.facing, prm.limb_method,
+                                     sils) for k in legs.ELBOWS}
+        if legs_out is None:
+            legs_out = self._worker.collect_legs()
+        joints.update(legs_out["knees"])
+        pos[feet_idx] = legs_out["feet"]
+        for k, got in joints.items():
+            if got is None:
+                continue
+            joint, root, tip = LIMB_CHAINS[k][:3]
+            pos[JI[joint]], diag.ik[k] = got[0], got[2]
+            conf[JI[joint]] = got[1] * min(conf[JI[root]], conf[JI[tip]]) ** 0.5
+        diag.timings["limbs"] = time.perf_counter() - t0 + t_legs
         if self.missed >= prm.lost_after:
             diag.lost = True
             self.reset()
@@ -590,33 +603,3 @@ class Engine:
             mid_sh = mid_hip + trunk * 2 * body.shoulder_height
         return mid_hip, mid_sh, trunk
 
-    def _limbs(self, pos, conf, diag: Diagnostics) -> None:
-        body = self.body
-        cams, masks = [], []
-        for cam in self.rig:
-            rec = diag.records.get(cam.name)
-            if rec is not None and rec.found:
-                cams.append(cam)
-                masks.append(rec.mask)
-        sils = limbs.SilhouetteSet(self.rig, [c.name for c in cams], masks)
-        prev = self.previous
-        for k, (joint, root, tip, f1, f2) in enumerate(LIMB_CHAINS):
-            r, h = pos[JI[root]], self._limb_tips.get(tip, pos[JI[tip]])
-            if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
-                continue
-            circle = limbs.limb_circle(r, h, getattr(body, f1), getattr(body, f2))
-            ik = limbs.ik_joint(circle, ik_pole(joint, self.facing))
-            diag.ik[k] = ik
-            method = self.params.limb_method
-            p_prev = prev[JI[joint]] if prev is not None else None
-            if p_prev is None or not np.all(np.isfinite(p_prev)):
-                p_prev = ik  # the paper: the first frame starts from analytic IK
-            if method == "ik":
-                pos[JI[joint]], c = ik, 0.5
-            elif method == "paper":
-                j, ok = limbs.search_arc_paper(circle, p_prev, sils, fallback=ik)
-                pos[JI[joint]], c = j, 0.8 if ok else 0.3
-            else:
-                j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils)
-                pos[JI[joint]], c = j, 0.3 + 0.6 * score
-            conf[JI[joint]] = c * min(conf[JI[root]], conf[JI[tip]]) ** 0.5

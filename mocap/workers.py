@@ -16,15 +16,21 @@ from multiprocessing import shared_memory
 
 import numpy as np
 
+from mocap.body import Body
+from mocap.legs import finish_legs
+from mocap.rig import Rig
 from mocap.silhouette import Background, SilhouetteParams
 from mocap.views import ViewAnalyzer, ViewRecord
 
 
-def _child(conn, cameras, plates, params, in_name, out_name, shape) -> None:
+def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name,
+           shape) -> None:
+    rig, body = Rig.from_dict(rig_dict), Body.from_dict(body_dict)
+    index = {c.name: i for i, c in enumerate(rig)}
     shm_in = shared_memory.SharedMemory(name=in_name)
     shm_out = shared_memory.SharedMemory(name=out_name)
     images = np.ndarray((len(cameras), *shape, 3), np.uint8, buffer=shm_in.buf)
-    masks = np.ndarray((len(cameras), *shape), np.uint8, buffer=shm_out.buf)
+    masks = np.ndarray((len(rig), *shape), np.uint8, buffer=shm_out.buf)
     analyzers = [ViewAnalyzer(name, role, Background.from_plate(plate), params)
                  for (name, role), plate in zip(cameras, plates, strict=True)]
     conn.send("ready")
@@ -37,6 +43,11 @@ def _child(conn, cameras, plates, params, in_name, out_name, shape) -> None:
                 for a in analyzers:
                     a.previous = {}
                 continue
+            if msg[0] == "legs":
+                job = msg[1]
+                conn.send(finish_legs(rig, body, {n: masks[index[n]] for n in job["found"]},
+                                      job))
+                continue
             present, hints = msg
             out = {}
             for i, a in enumerate(analyzers):
@@ -44,7 +55,7 @@ def _child(conn, cameras, plates, params, in_name, out_name, shape) -> None:
                     continue
                 rec = a.analyze(images[i], hints.get(a.camera))
                 if rec.mask is not None:
-                    masks[i] = rec.mask
+                    masks[index[a.camera]] = rec.mask
                     rec.mask = None  # travels through shared memory
                 out[a.camera] = rec
             conn.send(out)
@@ -56,34 +67,39 @@ def _child(conn, cameras, plates, params, in_name, out_name, shape) -> None:
 
 
 class ViewWorker:
-    """ViewAnalyzers of ``cameras`` ((name, role) pairs) in a child process.
+    """ViewAnalyzers of some of ``rig``'s cameras (``names``) in a child process.
 
     Call :meth:`submit` with a frame set (and the analysis hints), do other work, then
-    :meth:`collect` the records. Close it (or use ``with``).
+    :meth:`collect` the records; likewise :meth:`submit_legs` / :meth:`collect_legs`
+    finish a frame's legs (:func:`mocap.legs.finish_legs`). Close it (or use ``with``).
     """
 
     def __init__(
         self,
-        cameras: Sequence[tuple[str, str]],
+        rig: Rig,
+        body: Body,
+        names: Sequence[str],
         plates: Mapping[str, np.ndarray],
         params: SilhouetteParams | None = None,
     ) -> None:
-        self.cameras = [(str(n), str(r)) for n, r in cameras]
-        shapes = {plates[n].shape[:2] for n, _ in self.cameras}
+        self.cameras = [(rig[n].name, rig[n].role) for n in names]
+        self._index = {c.name: i for i, c in enumerate(rig)}
+        shapes = {(c.size[1], c.size[0]) for c in rig}
         if len(shapes) != 1:
-            raise ValueError(f"ViewWorker: cameras {[n for n, _ in self.cameras]} differ "
-                             f"in image size {sorted(shapes)}; give each size its own worker")
+            raise ValueError(f"ViewWorker: the rig's cameras differ in image size "
+                             f"{sorted(shapes)}; run the engine with processes=1")
         self.shape = shapes.pop()
         k, (h, w) = len(self.cameras), self.shape
         self._in = shared_memory.SharedMemory(create=True, size=k * h * w * 3)
-        self._out = shared_memory.SharedMemory(create=True, size=k * h * w)
+        self._out = shared_memory.SharedMemory(create=True, size=len(rig) * h * w)
         self._images = np.ndarray((k, h, w, 3), np.uint8, buffer=self._in.buf)
-        self._masks = np.ndarray((k, h, w), np.uint8, buffer=self._out.buf)
+        self._masks = np.ndarray((len(rig), h, w), np.uint8, buffer=self._out.buf)
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(
             target=_child, daemon=True,
-            args=(child, self.cameras, [np.asarray(plates[n]) for n, _ in self.cameras],
+            args=(child, rig.to_dict(), body.to_dict(), self.cameras,
+                  [np.asarray(plates[n]) for n, _ in self.cameras],
                   params, self._in.name, self._out.name, self.shape))
         self._proc.start()
         child.close()
@@ -107,11 +123,21 @@ class ViewWorker:
         if self._pending is None:
             raise RuntimeError("ViewWorker.collect: nothing was submitted")
         out = self._conn.recv()
-        for i, (name, _) in enumerate(self.cameras):
+        for name, _ in self.cameras:
             if name in out:
-                out[name].mask = self._masks[i].copy()
+                out[name].mask = self._masks[self._index[name]].copy()
         self._pending = None
         return out
+
+    def submit_legs(self, job: dict, masks: Mapping[str, np.ndarray]) -> None:
+        """Start :func:`mocap.legs.finish_legs` on ``job``; ``masks``: the silhouettes
+        of the cameras this worker does not analyse (its own it has)."""
+        for name, m in masks.items():
+            self._masks[self._index[name]] = m
+        self._conn.send(("legs", job))
+
+    def collect_legs(self) -> dict:
+        return self._conn.recv()
 
     def reset(self) -> None:
         """Forget the tracked feature positions (the engine re-initialises)."""

@@ -1,0 +1,90 @@
+"""The engine's last steps as pure functions: toe tips, and elbows and knees on their
+circles (eqs. 4-5). Pure so that the legs can be finished in the analysis process
+(:mod:`mocap.workers`) while the engine finds the hands: the same calls either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from mocap import fusion, hull, limbs
+from mocap.body import Body
+from mocap.metrics import LIMB_CHAINS, ik_pole
+from mocap.pose import J as JI
+from mocap.rig import Rig
+
+KNEES = (2, 3)
+"""Rows of :data:`mocap.metrics.LIMB_CHAINS` that are legs."""
+ELBOWS = (0, 1)
+
+
+def toe_tips(
+    rig: Rig, masks: Mapping[str, np.ndarray], feet: np.ndarray, facing: np.ndarray,
+    views: Sequence[Sequence[str]], side_names: Sequence[str], floor_names: Sequence[str],
+    search_px: float, max_move: float,
+) -> np.ndarray:
+    """The feet (2, 3) moved to their toe tips (rows left unchanged where none is found).
+
+    A foot on the floor (below 15 cm) points along its shoe's axis in the hull near the
+    floor (``floor_names``' silhouettes), the sign towards ``facing``; a raised one
+    along ``facing``. In the views that saw the foot (``views``, among
+    ``side_names``), its silhouette's front-most pixel near the point, triangulated.
+    """
+    out = np.array(feet, dtype=np.float64)
+    side = {n: masks[n] for n in side_names}
+    for i, p in enumerate(out):
+        if not np.all(np.isfinite(p)):
+            continue
+        forward = facing
+        if p[2] < 0.15:
+            ax = hull.floor_blob_axis(rig, list(floor_names),
+                                      [masks[n] for n in floor_names], p[:2])
+            if ax is not None:
+                ax3 = np.array([ax[0], ax[1], 0.0])
+                forward = ax3 if ax3 @ facing >= 0 else -ax3
+        q = fusion.toe_tip(rig, side, p, forward, views[i], radius=search_px)
+        if q is not None and np.linalg.norm(q - p) < max_move:
+            out[i] = q
+    return out
+
+
+def limb_joint(
+    k: int, body: Body, pos: np.ndarray, tips: Mapping[str, np.ndarray],
+    previous: np.ndarray | None, facing: np.ndarray, method: str,
+    sils: limbs.SilhouetteSet,
+) -> tuple[np.ndarray, float, np.ndarray] | None:
+    """Elbow or knee ``k`` (a row of LIMB_CHAINS) from its root and tip in ``pos``
+    (the tip from ``tips`` where given): (joint (3,), confidence factor, IK joint (3,)),
+    None when the root or tip is unknown."""
+    joint, root, tip, f1, f2 = LIMB_CHAINS[k]
+    r, h = pos[JI[root]], tips.get(tip, pos[JI[tip]])
+    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
+        return None
+    circle = limbs.limb_circle(r, h, getattr(body, f1), getattr(body, f2))
+    ik = limbs.ik_joint(circle, ik_pole(joint, facing))
+    p_prev = previous[JI[joint]] if previous is not None else None
+    if p_prev is None or not np.all(np.isfinite(p_prev)):
+        p_prev = ik  # the paper: the first frame starts from analytic IK
+    if method == "ik":
+        return ik, 0.5, ik
+    if method == "paper":
+        j, ok = limbs.search_arc_paper(circle, p_prev, sils, fallback=ik)
+        return j, 0.8 if ok else 0.3, ik
+    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils)
+    return j, 0.3 + 0.6 * score, ik
+
+
+def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict) -> dict:
+    """Toe tips and knees for one frame: ``job`` holds the arguments (see
+    :meth:`mocap.engine.Engine._fuse`); returns ``{"feet": (2, 3), "knees": {k: ...}}``."""
+    names = job["found"]
+    sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
+    knees = {k: limb_joint(k, body, job["pos"], job["tips"], job["previous"], job["facing"],
+                           job["method"], sils) for k in KNEES}
+    feet = job["feet"]
+    if job["toe_tips"]:
+        feet = toe_tips(rig, masks, feet, job["facing"], job["views"], job["side"],
+                        job["floor"], job["search_px"], job["max_move"])
+    return {"feet": feet, "knees": knees}
