@@ -79,10 +79,11 @@ class EngineParams:
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little).
-        toe_tips: move each foot point to the shoe's front-most silhouette pixel
-            (the landmark is the toe tip; the contour's farthest point lies lower and
-            further back: measured 30-40 mm), searching ``toe_search_px`` around it and
-            moving it at most ``toe_max_move`` m.
+        toe_tips: move each foot point to the toe tip (the landmark; the contour's
+            farthest point lies lower and further back: measured 30-40 mm): the shoe's
+            front-most silhouette pixel within ``toe_search_px`` (moving at most
+            ``toe_max_move`` m), and on the floor the front end of the shoe in the hull
+            (:func:`mocap.legs.toe_tips`).
         skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
             shoulder is the elbow end of a forearm, not a hand.
     """
@@ -506,6 +507,7 @@ class Engine:
             "side": side_found,
             "floor": side_found + ([self.top.name] if top_rec is not None else []),
             "search_px": prm.toe_search_px, "max_move": prm.toe_max_move,
+            "hips": 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]]),
         }
         t_legs = time.perf_counter()
         if self._worker is not None:

@@ -173,14 +173,30 @@ def find_trunk(
     return Trunk(centre, up, v[:, 1], flat, len(inside), top)
 
 
-def floor_blob_axis(
+@dataclass(frozen=True)
+class FloorBlob:
+    """The hull's region near the floor around a foot: a shoe, seen mostly by the top
+    camera.
+
+    Attributes:
+        axis: (2,) unit, its long axis (sign-free).
+        ends: (2, 2) world x, y of its two ends: the extreme cells' reach along the
+            axis, on the axis through the centroid (a toe tip is mid-shoe).
+        length: metres between them.
+    """
+
+    axis: np.ndarray
+    ends: np.ndarray
+    length: float
+
+
+def floor_blob(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], near: np.ndarray,
     half: float = 0.2, cell: float = 0.01, zs: Sequence[float] = (0.03, 0.06),
     min_cells: int = 30,
-) -> np.ndarray | None:
-    """The long axis (2,) unit, sign-free, of the hull's region near the floor around
-    ``near`` (x, y) -- a shoe, seen mostly by the top camera: None when too little of
-    it is in the hull to tell or the region is round."""
+) -> FloorBlob | None:
+    """The hull's connected region near the floor that holds ``near`` (x, y); None when
+    it is too small or too round to have a direction."""
     n = int(np.ceil(2 * half / cell)) | 1
     grid = SliceGrid((float(near[0]), float(near[1])), n, cell, tuple(zs))
     cells = hull_slices(rig, names, masks, grid).any(axis=0).view(np.uint8)
@@ -191,11 +207,14 @@ def floor_blob_axis(
     lab = int(labels[centre, centre])
     if lab == 0:
         return None
-    mo = cv2.moments((labels == lab).view(np.uint8), binaryImage=True)
-    if mo["m00"] < min_cells:
+    ys, xs = np.nonzero(labels == lab)
+    if len(xs) < min_cells:
         return None
-    cov = np.array([[mo["mu20"], mo["mu11"]], [mo["mu11"], mo["mu02"]]]) / mo["m00"]
-    w, v = np.linalg.eigh(cov)
+    pts = grid.to_world(np.stack([xs, ys], axis=1))
+    mean = pts.mean(axis=0)
+    w, v = np.linalg.eigh(np.cov((pts - mean).T))
     if w[1] < 2.0 * max(w[0], 1e-12):  # long over short spread below sqrt(2)
         return None
-    return v[:, 1]
+    along = (pts - mean) @ v[:, 1]
+    ends = mean + np.outer([along.max(), along.min()], v[:, 1])  # on the centre line
+    return FloorBlob(v[:, 1], ends, float(along.max() - along.min()))

@@ -23,30 +23,45 @@ ELBOWS = (0, 1)
 def toe_tips(
     rig: Rig, masks: Mapping[str, np.ndarray], feet: np.ndarray, facing: np.ndarray,
     views: Sequence[Sequence[str]], side_names: Sequence[str], floor_names: Sequence[str],
-    search_px: float, max_move: float,
+    search_px: float, max_move: float, hips: np.ndarray | None = None,
+    max_shoe: float = 0.36,
 ) -> np.ndarray:
     """The feet (2, 3) moved to their toe tips (rows left unchanged where none is found).
 
-    A foot on the floor (below 15 cm) points along its shoe's axis in the hull near the
-    floor (``floor_names``' silhouettes), the sign towards ``facing``; a raised one
-    along ``facing``. In the views that saw the foot (``views``, among
-    ``side_names``), its silhouette's front-most pixel near the point, triangulated.
+    In the views that saw a foot (``views``, among ``side_names``), its silhouette's
+    front-most pixel near the point, triangulated; forward is ``facing`` for a raised
+    foot. A foot on the floor (below 15 cm) is the hull's shoe-shaped region there
+    (``floor_names``' silhouettes, the top camera's above all): the toe is the end of
+    its long axis towards ``facing`` -- or, for a shoe turned out across the facing,
+    the end away from the mid-hip ``hips`` (3,) -- and it gives the tip's x, y.
     """
     out = np.array(feet, dtype=np.float64)
     side = {n: masks[n] for n in side_names}
+    face2 = np.asarray(facing, dtype=np.float64)[:2]
     for i, p in enumerate(out):
         if not np.all(np.isfinite(p)):
             continue
-        forward = facing
+        forward, toe_xy = facing, None
         if p[2] < 0.15:
-            ax = hull.floor_blob_axis(rig, list(floor_names),
-                                      [masks[n] for n in floor_names], p[:2])
-            if ax is not None:
-                ax3 = np.array([ax[0], ax[1], 0.0])
-                forward = ax3 if ax3 @ facing >= 0 else -ax3
+            blob = hull.floor_blob(rig, list(floor_names),
+                                   [masks[n] for n in floor_names], p[:2])
+            if blob is not None:
+                a, ends = blob.axis, blob.ends
+                if abs(a @ face2) >= 0.5 or hips is None:
+                    k = 0 if (ends[0] - ends[1]) @ face2 >= 0 else 1
+                else:
+                    d = np.linalg.norm(ends - np.asarray(hips)[:2], axis=1)
+                    k = int(np.argmax(d))
+                direction = ends[k] - ends[1 - k]
+                forward = np.array([direction[0], direction[1], 0.0])
+                forward /= max(np.linalg.norm(forward), 1e-9)
+                if blob.length <= max_shoe:  # one shoe, not both feet together
+                    toe_xy = ends[k]
         q = fusion.toe_tip(rig, side, p, forward, views[i], radius=search_px)
         if q is not None and np.linalg.norm(q - p) < max_move:
             out[i] = q
+        if toe_xy is not None and np.linalg.norm(toe_xy - out[i, :2]) < 3.5 * max_move:
+            out[i, :2] = toe_xy
     return out
 
 
@@ -86,5 +101,5 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
     feet = job["feet"]
     if job["toe_tips"]:
         feet = toe_tips(rig, masks, feet, job["facing"], job["views"], job["side"],
-                        job["floor"], job["search_px"], job["max_move"])
+                        job["floor"], job["search_px"], job["max_move"], job.get("hips"))
     return {"feet": feet, "knees": knees}

@@ -95,3 +95,21 @@ def test_find_trunk_without_a_person(rig):
     masks = [np.zeros((c.size[1], c.size[0]), np.uint8) for c in rig]
     assert hull.find_trunk(rig, rig.names, masks, np.array([0, 0, 1.0]), 0.35) is None
     assert hull.hull_slices(rig, [], [], hull.SliceGrid((0, 0), 5, 0.1, (1.0,))).shape == (1, 5, 5)
+
+
+@pytest.mark.parametrize("yaw", [0, 35, 100])
+def test_floor_blob_is_the_shoe(rig, yaw):
+    """A 26 x 10 x 8 cm box on the floor: the region's axis along it, its ends at the
+    box's ends (the top camera bounds it from above)."""
+    y = np.radians(yaw)
+    ax = np.array([np.cos(y), np.sin(y), 0.0])
+    side = np.array([-np.sin(y), np.cos(y), 0.0])
+    c = np.array([0.3, -0.1, 0.0])
+    corners = np.array([c + a * ax + b * side + [0, 0, z] for a in (-0.13, 0.13)
+                        for b in (-0.05, 0.05) for z in (0.0, 0.08)])
+    blob = hull.floor_blob(rig, rig.names, silhouettes(rig, [corners]), c[:2])
+    assert blob is not None
+    assert np.degrees(np.arccos(abs(blob.axis @ ax[:2]))) < 8
+    toe = (c + 0.13 * ax)[:2]
+    assert min(np.linalg.norm(blob.ends - toe, axis=1)) < 0.03
+    assert 0.22 < blob.length < 0.32
