@@ -107,6 +107,7 @@ class EngineParams:
     toe_search_px: float = 10.0
     toe_max_move: float = 0.08
     head_radius: float = 0.3
+    bend_to_head: bool = True
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
 
@@ -198,7 +199,7 @@ class Engine:
         self.facing = self.arc_direction.copy()
         self.missed = 0
         self.frame = 0
-        self.feet_lost = False  # a foot was not found in the last frame
+        self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.diagnostics = Diagnostics()
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
@@ -463,6 +464,12 @@ class Engine:
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
                 trunk = trunk_fit.up
+                if prm.bend_to_head and np.all(np.isfinite(head)):
+                    # the spine bends: the upper trunk points between the trunk's axis
+                    # and the head (measured: shoulders 10 mm nearer in punches)
+                    to_head = head - trunk_fit.centre
+                    upper = trunk + to_head / np.linalg.norm(to_head)
+                    trunk = upper / np.linalg.norm(upper)
                 mid_sh = trunk_fit.centre + trunk * body.shoulder_height
             else:
                 mid_hip, mid_sh, trunk = self._paper_trunk(mid_hip, head, top_rec)
@@ -481,17 +488,15 @@ class Engine:
         reach_leg = 1.15 * (body.thigh + body.shank)
         # feet from the pooled foot candidates (a view's labels swap when the legs
         # cross in it), ordered left/right across the facing
-        pairing = dict(prm.feet_pairing)
-        if self.feet_lost:
-            # a foot just found again: its prior is stale, and continuity must not
-            # decide which foot is which
-            pairing["prior_weight"] = 0.0
+        # a foot just found again has a stale prior: its continuity must not decide
+        # which foot is which (the other foot's still counts)
+        pairing = dict(prm.feet_pairing, stale=self.feet_lost)
         feet = consensus_pair(("l_foot", "r_foot"), side_found,
                               tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"),
                               side=fusion.left_of(facing), gate=False,
                               low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
                               z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
-        self.feet_lost = any(r is None for r in feet)
+        self.feet_lost = tuple(r is None for r in feet)
         # the legs are finished (knees on their circles, toe tips) while the hands are
         # found: in the analysis process when there is one. The knees are searched
         # from the contour's foot points (their circle was measured with them); the

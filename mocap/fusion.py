@@ -265,6 +265,7 @@ def consensus_pair(
     side_slope: float = 0.0,
     prior_weight: float = 0.45,
     prior_radius: float = 0.5,
+    stale: tuple[bool, bool] = (False, False),
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -278,6 +279,9 @@ def consensus_pair(
         priors, reaches: per landmark (left first), as for :func:`consensus_point`; an
             assignment also loses ``prior_weight`` per ``prior_radius`` metres (at most
             two) that each landmark moved from its prior.
+        stale: per landmark, whether its prior is out of date (it was not found last
+            frame): then the prior is not used and costs the most it can, whatever the
+            landmark takes.
         labels: camera -> (K,) int, 0 or 1 where the view labelled the candidate as the
             left or right landmark, -1 unlabelled: a confirming candidate whose label
             agrees adds ``label_bonus`` (labels count, but less than geometry).
@@ -297,17 +301,57 @@ def consensus_pair(
     def one(k, remaining, rays, tags):
         bonus = ({n: np.where(t == k, label_bonus, 0.0) for n, t in tags.items()}
                  if tags is not None else None)
-        return consensus_point(rig, remaining, threshold, priors[k], reach=reaches[k],
-                               avoid=avoid, rays=rays, z_range=z_range, bonus=bonus)
+        return consensus_point(rig, remaining, threshold, None if stale[k] else priors[k],
+                               reach=reaches[k], avoid=avoid, rays=rays, z_range=z_range,
+                               bonus=bonus)
+
+    def term(k, r, tags):
+        """One landmark's share of an assignment's score."""
+        t = len(r[2]) - 0.01 * r[1]
+        p = priors[k]
+        if stale[k]:
+            t -= 2.0 * prior_weight  # as far as a prior can be: no preference
+        elif p is not None and np.all(np.isfinite(p)):
+            t -= prior_weight * min(np.linalg.norm(r[0] - p) / prior_radius, 2.0)
+        if tags is not None:
+            t += label_bonus * sum(tags[n][i] == k for n, i in r[2].items())
+        return t
+
+    def side_term(results):
+        if side is None or results[0] is None or results[1] is None:
+            return 0.0
+        d = results[0][0] - results[1][0]
+        gap = float(np.asarray(side) @ d)
+        # the facing's error moves the lateral gap in proportion to how far apart the
+        # two are front to back: a fore-aft pair's order says less
+        ahead = abs(float(np.cross(side, UP) @ d))
+        scale = side_scale + side_slope * ahead
+        return side_bonus * float(np.clip(gap / scale, -1.0, 1.0))
+
+    def reachable(k, point):
+        reach = reaches[k]
+        if reach is None or not np.all(np.isfinite(reach[0])):
+            return True
+        dist = np.linalg.norm(point - reach[0])
+        inner = reach[2] if len(reach) > 2 else 0.0
+        return inner < dist < reach[1]
 
     # each landmark alone on the whole pool; when they do not compete for a candidate,
     # either order gives these same two (the best of a pool is the best of any part
-    # of it that still holds it)
+    # of it that still holds it) -- or the same two the other way round
     first = [one(k, full, full_rays, full_tags) for k in (0, 1)]
-    if first[0] is None or first[1] is None or not any(
-            first[1][2].get(n) == i for n, i in first[0][2].items()):
+    if first[0] is None or first[1] is None:
         return tuple(first)
-    best, best_score = (None, None), -1.0
+    if not any(first[1][2].get(n) == i for n, i in first[0][2].items()):
+        keep = term(0, first[0], full_tags) + term(1, first[1], full_tags) + side_term(first)
+        swapped = [first[1], first[0]]
+        if reachable(0, swapped[0][0]) and reachable(1, swapped[1][0]):
+            other = (term(0, swapped[0], full_tags) + term(1, swapped[1], full_tags)
+                     + side_term(swapped))
+            if other > keep:
+                return tuple(swapped)
+        return tuple(first)
+    best, best_score = (None, None), -np.inf
     for order in ((0, 1), (1, 0)):
         results: list = [None, None]
         remaining, rays, tags = full, full_rays, full_tags
@@ -316,12 +360,7 @@ def consensus_pair(
             r = first[k] if step == 0 else one(k, remaining, rays, tags)
             results[k] = r
             if r is not None:
-                score += len(r[2]) - 0.01 * r[1]
-                p = priors[k]
-                if p is not None and np.all(np.isfinite(p)):
-                    score -= prior_weight * min(np.linalg.norm(r[0] - p) / prior_radius, 2.0)
-                if tags is not None:
-                    score += label_bonus * sum(tags[n][i] == k for n, i in r[2].items())
+                score += term(k, r, tags)
                 remaining = {n: np.delete(p, r[2][n], axis=0) if n in r[2] else p
                              for n, p in remaining.items()}
                 rays = {n: (np.delete(o, r[2][n], axis=0), np.delete(d, r[2][n], axis=0))
@@ -329,18 +368,10 @@ def consensus_pair(
                 if tags is not None:
                     tags = {n: np.delete(t, r[2][n]) if n in r[2] else t
                             for n, t in tags.items()}
-        if side is not None and results[0] is not None and results[1] is not None:
-            d = results[0][0] - results[1][0]
-            gap = float(np.asarray(side) @ d)
-            # the facing's error moves the lateral gap in proportion to how far apart
-            # the two are front to back: a fore-aft pair's order says less
-            ahead = abs(float(np.cross(side, UP) @ d))
-            scale = side_scale + side_slope * ahead
-            score += side_bonus * float(np.clip(gap / scale, -1.0, 1.0))
+        score += side_term(results)
         if score > best_score:
             best, best_score = tuple(results), score
     return best
-
 
 
 def extreme_pixel(mask: np.ndarray, near: np.ndarray, direction: np.ndarray,
