@@ -109,12 +109,14 @@ def test_limb_methods_are_selectable_and_ik_is_the_baseline():
     np.testing.assert_allclose(est[-1, J["l_elbow"]], diags[-1].ik[0])
 
 
-def test_trunk_from_the_hull_beats_the_papers_trunk(kick):
+def test_trunk_from_the_hull_beats_the_papers_trunk():
     """The hull's trunk (default) against the paper's (centroids + top view), both on
-    the same kick frames: mid-shoulder and mid-hip nearer the truth."""
+    the same kick frames, the kick itself included (standing, both are as good):
+    mid-shoulder and mid-hip nearer the truth."""
     with pytest.raises(ValueError, match="trunk"):
         EngineParams(trunk="magic")
-    paper = run_studio("kick", 36, EngineParams(trunk="paper"))
+    kick = run_studio("kick", 60)
+    paper = run_studio("kick", 60, EngineParams(trunk="paper"))
 
     def trunk_error(run):
         est, truth, _ = run
