@@ -86,6 +86,11 @@ class EngineParams:
             (:func:`mocap.legs.toe_tips`).
         skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
             shoulder is the elbow end of a forearm, not a hand.
+        bend_to_head: the upper trunk (mid-shoulder) along the mean of the hull's
+            axis and the direction to the head (a spine that bends).
+        kicked_feet: a foot not found from the foot labels is looked for among the
+            other contour maxima farther than an arm's reach from both shoulders
+            (a foot kicked up fast, which the 2D tracking loses), seen by 3+ views.
     """
 
     limb_method: str = "bones"
@@ -108,6 +113,7 @@ class EngineParams:
     toe_max_move: float = 0.08
     head_radius: float = 0.3
     bend_to_head: bool = True
+    kicked_feet: bool = True
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
 
@@ -496,6 +502,32 @@ class Engine:
                               side=fusion.left_of(facing), gate=False,
                               low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
                               z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
+        feet = list(feet)
+        for k, foot in enumerate(("l_foot", "r_foot")):
+            if feet[k] is not None or not prm.kicked_feet:
+                continue
+            # a foot kicked up fast leaves its 2D track: the views' unlabelled contour
+            # maxima, beyond an arm's reach of both shoulders (no hand), confirmed by
+            # three views or more
+            pool = {}
+            for n in side_found:
+                r = records[n]
+                # (a maximum the view calls a hand may be the foot: no hand reaches
+                # past an arm's length from the shoulders, tested below)
+                taken = [q for f, q in r.features.items() if not f.endswith("_hand")]
+                free = [q for q in r.maxima if all(np.hypot(*(q - g)) > 6.0 for g in taken)]
+                if free:
+                    pool[n] = np.array(free)
+            other = feet[1 - k][0][None] if feet[1 - k] is not None else np.zeros((0, 3))
+            shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
+            reach_arm = 1.15 * (body.upper_arm + body.forearm)
+            avoid = (np.vstack([shoulders, other]),
+                     np.r_[np.full(2, reach_arm), np.full(len(other), 0.15)])
+            r = fusion.consensus_point(rig, pool, prm.max_stereo_error, None,
+                                       reach=(pos[JI[foot[0] + "_hip"]], reach_leg),
+                                       avoid=avoid, z_range=(-0.2, 2.4))
+            if r is not None and len(r[2]) >= 3:
+                feet[k] = put(foot, r, 0.6)
         self.feet_lost = tuple(r is None for r in feet)
         # the legs are finished (knees on their circles, toe tips) while the hands are
         # found: in the analysis process when there is one. The knees are searched
