@@ -106,9 +106,14 @@ class ViewWorker:
         if self._conn.recv() != "ready":
             raise RuntimeError("ViewWorker: the child process did not start")
         self._pending: list[bool] | None = None
+        self._legs_pending = False
 
     def submit(self, frames: Mapping[str, np.ndarray | None], hints: Mapping[str, dict]) -> None:
         """Hand over one frame set; the images are copied, the caller may reuse them."""
+        if self._legs_pending:  # a frame abandoned half way: drop its answer
+            self.collect_legs()
+        if self._pending is not None:
+            self.collect()
         present = []
         for i, (name, _) in enumerate(self.cameras):
             img = frames.get(name)
@@ -135,8 +140,12 @@ class ViewWorker:
         for name, m in masks.items():
             self._masks[self._index[name]] = m
         self._conn.send(("legs", job))
+        self._legs_pending = True
 
     def collect_legs(self) -> dict:
+        if not self._legs_pending:
+            raise RuntimeError("ViewWorker.collect_legs: nothing was submitted")
+        self._legs_pending = False
         return self._conn.recv()
 
     def reset(self) -> None:
