@@ -183,11 +183,13 @@ class FloorBlob:
         ends: (2, 2) world x, y of its two ends: the extreme cells' reach along the
             axis, on the axis through the centroid (a toe tip is mid-shoe).
         length: metres between them.
+        width: metres across the axis.
     """
 
     axis: np.ndarray
     ends: np.ndarray
     length: float
+    width: float
 
 
 def floor_blob(
@@ -216,5 +218,7 @@ def floor_blob(
     if w[1] < 2.0 * max(w[0], 1e-12):  # long over short spread below sqrt(2)
         return None
     along = (pts - mean) @ v[:, 1]
+    across = (pts - mean) @ v[:, 0]
     ends = mean + np.outer([along.max(), along.min()], v[:, 1])  # on the centre line
-    return FloorBlob(v[:, 1], ends, float(along.max() - along.min()))
+    return FloorBlob(v[:, 1], ends, float(along.max() - along.min()),
+                     float(across.max() - across.min() + cell))

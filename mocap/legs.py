@@ -24,7 +24,7 @@ def toe_tips(
     rig: Rig, masks: Mapping[str, np.ndarray], feet: np.ndarray, facing: np.ndarray,
     views: Sequence[Sequence[str]], side_names: Sequence[str], floor_names: Sequence[str],
     search_px: float, max_move: float, hips: np.ndarray | None = None,
-    max_shoe: float = 0.36,
+    max_shoe: float = 0.36, max_shoe_width: float = 0.16,
 ) -> np.ndarray:
     """The feet (2, 3) moved to their toe tips (rows left unchanged where none is found).
 
@@ -55,7 +55,9 @@ def toe_tips(
                 direction = ends[k] - ends[1 - k]
                 forward = np.array([direction[0], direction[1], 0.0])
                 forward /= max(np.linalg.norm(forward), 1e-9)
-                if blob.length <= max_shoe:  # one shoe, not both feet together
+                if blob.length <= max_shoe and blob.width <= max_shoe_width:
+                    # one shoe seen from above, not both feet together nor a foot
+                    # under a body bent over it
                     toe_xy = ends[k]
         q = fusion.toe_tip(rig, side, p, forward, views[i], radius=search_px)
         if q is not None and np.linalg.norm(q - p) < max_move:
