@@ -63,3 +63,72 @@ def test_view_selection_for_known_facings(facing_deg, front, side):
     # a camera without the person is never chosen
     choice = select_views(rig, np.zeros(3), facing, [n for n in rig.names if n != "h2"])
     assert "h2" not in choice.front and choice.side != "h2"
+
+
+def test_refine_point_is_where_the_rays_meet():
+    rng = np.random.default_rng(3)
+    from mocap.fusion import refine_point
+
+    target = np.array([0.2, -0.1, 1.1])
+    origins = rng.normal(size=(4, 3)) * 3.0
+    dirs = target - origins
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    np.testing.assert_allclose(refine_point(origins, dirs), target, atol=1e-9)
+    assert refine_point(origins[:1], dirs[:1]) is None  # one ray
+    assert refine_point(origins[:2], -dirs[:2]) is None  # behind both
+
+
+def test_extreme_pixel_is_the_front_of_a_shoe():
+    """A shoe-like blob: the pixel farthest along 'forward' near the given point."""
+    import cv2
+
+    from mocap.fusion import extreme_pixel
+
+    m = np.zeros((100, 160), np.uint8)
+    cv2.ellipse(m, (80, 50), (30, 10), 0, 0, 360, 255, -1)
+    got = extreme_pixel(m, np.array([95.0, 55.0]), np.array([1.0, 0.0]), radius=20)
+    assert got[0] == pytest.approx(110, abs=1) and got[1] == pytest.approx(50, abs=3)
+    assert extreme_pixel(m, np.array([10.0, 10.0]), np.array([1.0, 0.0]), 5) is None
+
+
+def _pair_rig():
+    return Rig.load("configs/studio.yaml")
+
+
+def _observe(rig, points):
+    """Each side camera sees every point, unlabelled, in a shuffled order."""
+    out = {}
+    for cam in rig.by_role("side"):
+        px = rig.project(np.asarray(points), [cam.name])[0]
+        out[cam.name] = px[::-1].copy()
+    return out
+
+
+def test_pair_follows_priors_then_left_right_once_a_prior_is_stale():
+    from mocap.fusion import consensus_pair
+
+    rig = _pair_rig()
+    left_foot, right_foot = np.array([0.1, 0.15, 0.05]), np.array([0.1, -0.15, 0.05])
+    pools = _observe(rig, [left_foot, right_foot])
+    reach = ((np.array([0.0, 0.0, 0.9]), 1.2), (np.array([0.0, 0.0, 0.9]), 1.2))
+    side = np.array([0.0, 1.0, 0.0])  # facing +x: the subject's left is +y
+    # priors right: each keeps its own
+    a, b = consensus_pair(rig, pools, 8.0, (left_foot, right_foot), reach, side=side,
+                          side_bonus=0.2)
+    np.testing.assert_allclose(a[0], left_foot, atol=0.01)
+    np.testing.assert_allclose(b[0], right_foot, atol=0.01)
+    # priors swapped: continuity wins over a weak left/right cue (the feet's) ...
+    a, b = consensus_pair(rig, pools, 8.0, (right_foot, left_foot), reach, side=side,
+                          side_bonus=0.2)
+    np.testing.assert_allclose(a[0], right_foot, atol=0.01)
+    # ... but with both priors stale (both were lost) left/right decides
+    a, b = consensus_pair(rig, pools, 8.0, (None, None), reach, side=side,
+                          side_bonus=0.2, stale=(True, True))
+    np.testing.assert_allclose(a[0], left_foot, atol=0.01)
+    np.testing.assert_allclose(b[0], right_foot, atol=0.01)
+    # one foot seen: a stale prior is no bonus, the foot whose prior is fresh takes it
+    one = _observe(rig, [left_foot])
+    a, b = consensus_pair(rig, one, 8.0, (left_foot + 0.05, np.array([0.7, 0.6, 0.7])),
+                          reach, side=side, side_bonus=0.2, stale=(False, True))
+    np.testing.assert_allclose(a[0], left_foot, atol=0.01)
+    assert b is None
