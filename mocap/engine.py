@@ -79,18 +79,19 @@ class EngineParams:
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little).
-        toe_tips: move each foot point to the toe tip (the landmark; the contour's
-            farthest point lies lower and further back: measured 30-40 mm): the shoe's
-            front-most silhouette pixel within ``toe_search_px`` (moving at most
-            ``toe_max_move`` m), and on the floor the front end of the shoe in the hull
-            (:func:`mocap.legs.toe_tips`).
+        toe_search_px, toe_max_move: each foot point is moved to the toe tip (the
+            landmark; the contour's farthest point lies lower and further back:
+            measured 30-40 mm): the shoe's front-most silhouette pixel within
+            ``toe_search_px``, moving at most ``toe_max_move`` m, and on the floor the
+            front end of the shoe in the hull (:func:`mocap.legs.toe_tips`).
         skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
             shoulder is the elbow end of a forearm, not a hand.
-        bend_to_head: the upper trunk (mid-shoulder) along the mean of the hull's
-            axis and the direction to the head (a spine that bends).
-        kicked_feet: a foot not found from the foot labels is looked for among the
-            other contour maxima farther than an arm's reach from both shoulders
-            (a foot kicked up fast, which the 2D tracking loses), seen by 3+ views.
+
+    With the hull trunk, the upper trunk (mid-shoulder) lies along the mean of the
+    hull's axis and the direction to the head (a spine that bends). A foot not found
+    from the foot labels is looked for among the other contour maxima farther than an
+    arm's reach from both shoulders (a foot kicked up fast, which the 2D tracking
+    loses), seen by three views or more.
     """
 
     limb_method: str = "bones"
@@ -107,13 +108,10 @@ class EngineParams:
     flat_below: float = 1.1
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35
-    toe_tips: bool = True
     skin_shoulder_gap: float = 0.38
     toe_search_px: float = 10.0
     toe_max_move: float = 0.08
     head_radius: float = 0.3
-    bend_to_head: bool = True
-    kicked_feet: bool = True
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
 
@@ -470,7 +468,7 @@ class Engine:
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
                 trunk = trunk_fit.up
-                if prm.bend_to_head and np.all(np.isfinite(head)):
+                if np.all(np.isfinite(head)):
                     # the spine bends: the upper trunk points between the trunk's axis
                     # and the head (measured: shoulders 10 mm nearer in punches)
                     to_head = head - trunk_fit.centre
@@ -504,7 +502,7 @@ class Engine:
                               z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
         feet = list(feet)
         for k, foot in enumerate(("l_foot", "r_foot")):
-            if feet[k] is not None or not prm.kicked_feet:
+            if feet[k] is not None:
                 continue
             # a foot kicked up fast leaves its 2D track: the views' unlabelled contour
             # maxima, beyond an arm's reach of both shoulders (no hand), confirmed by
@@ -539,7 +537,7 @@ class Engine:
             "found": found, "pos": pos.copy(), "previous": prev, "facing": self.facing,
             "method": prm.limb_method,
             "tips": {f: pos[JI[f]].copy() for f in ("l_foot", "r_foot")},
-            "feet": pos[feet_idx].copy(), "toe_tips": prm.toe_tips,
+            "feet": pos[feet_idx].copy(),
             "views": (diag.views.get("l_foot", []), diag.views.get("r_foot", [])),
             "side": side_found,
             "floor": side_found + ([self.top.name] if top_rec is not None else []),

@@ -100,8 +100,6 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
     sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
     knees = {k: limb_joint(k, body, job["pos"], job["tips"], job["previous"], job["facing"],
                            job["method"], sils) for k in KNEES}
-    feet = job["feet"]
-    if job["toe_tips"]:
-        feet = toe_tips(rig, masks, feet, job["facing"], job["views"], job["side"],
-                        job["floor"], job["search_px"], job["max_move"], job.get("hips"))
+    feet = toe_tips(rig, masks, job["feet"], job["facing"], job["views"], job["side"],
+                    job["floor"], job["search_px"], job["max_move"], job.get("hips"))
     return {"feet": feet, "knees": knees}
