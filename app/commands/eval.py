@@ -20,21 +20,25 @@ def register(sub) -> None:
     p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
     p.add_argument("--frames", type=int, help="only the first N frames")
+    p.add_argument("--processes", type=int, default=2, choices=(1, 2),
+                   help="engine processes when it runs now (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False) -> dict:
+def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False,
+             processes=1) -> dict:
     """Errors of a recording (or of the engine run now) against the take's truth."""
     truth = take.truth
     if truth is None:
         raise ValueError(f"{take.dir}: no truth.jsonl to evaluate against")
     if poses is None:
-        engine = engine_for(take, body, EngineParams(limb_method=limbs))
+        engine = engine_for(take, body, EngineParams(limb_method=limbs, processes=processes))
         est, lost = [], 0
-        for _, pose, diag in run_take(take, engine, progress=progress, limit=frames):
-            est.append(pose.positions)
-            lost += diag.lost
+        with engine:
+            for _, pose, diag in run_take(take, engine, progress=progress, limit=frames):
+                est.append(pose.positions)
+                lost += diag.lost
         est = np.stack(est)
     else:
         est, lost = poses.positions[:frames], None
@@ -71,7 +75,8 @@ def run(args) -> int:
     take = Take.open(args.take)
     body = choose_body(take, args.body)
     poses = Recording.load(args.poses) if args.poses else None
-    result = evaluate(take, body, poses, args.limbs, args.frames, progress=not args.json)
+    result = evaluate(take, body, poses, args.limbs, args.frames, progress=not args.json,
+                      processes=args.processes)
     if args.json:
         print(json.dumps(result, indent=1))
         return 0

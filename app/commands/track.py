@@ -14,6 +14,9 @@ def register(sub) -> None:
     p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method,
                    help="elbow/knee method (default: %(default)s)")
+    p.add_argument("--processes", type=int, default=2, choices=(1, 2),
+                   help="2: part of the per-camera analysis in a child process, the same "
+                        "poses faster on two cores (default %(default)s)")
     p.add_argument("--debug-video", help="write the diagnostics pictures as an mp4")
     p.add_argument("--frames", type=int, help="stop after this many frames")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -25,11 +28,12 @@ def run(args) -> int:
 
     take = Take.open(args.take)
     body = choose_body(take, args.body)
-    engine = engine_for(take, body, EngineParams(limb_method=args.limbs))
+    engine = engine_for(take, body,
+                        EngineParams(limb_method=args.limbs, processes=args.processes))
     video = None
     lost = 0
-    with PoseWriter(args.out, fps=take.rig.fps, source=str(args.take),
-                    limbs=args.limbs) as out:
+    with engine, PoseWriter(args.out, fps=take.rig.fps, source=str(args.take),
+                            limbs=args.limbs) as out:
         for frames, pose, diag in run_take(take, engine, progress=not args.quiet,
                                            limit=args.frames):
             out.write(pose)
