@@ -26,7 +26,8 @@ def toe_tips(
     search_px: float, max_move: float, hips: np.ndarray | None = None,
     max_shoe: float = 0.36, max_shoe_width: float = 0.16,
 ) -> np.ndarray:
-    """The feet (2, 3) moved to their toe tips (rows left unchanged where none is found).
+    """The feet (2, 3) float64, metres, world frame (left, right) moved to their toe tips
+    (rows left unchanged where none is found; NaN rows stay NaN).
 
     In the views that saw a foot (``views``, among ``side_names``), its silhouette's
     front-most pixel near the point, triangulated; forward is ``facing`` for a raised
@@ -73,8 +74,9 @@ def limb_joint(
     sils: limbs.SilhouetteSet,
 ) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Elbow or knee ``k`` (a row of LIMB_CHAINS) from its root and tip in ``pos``
-    (the tip from ``tips`` where given): (joint (3,), confidence factor, IK joint (3,)),
-    None when the root or tip is unknown."""
+    ((14, 3) metres, world frame; the tip from ``tips`` where given): (joint (3,),
+    confidence factor in [0, 1], IK joint (3,)), metres, world frame; None when the
+    root or tip is unknown."""
     joint, root, tip, f1, f2 = LIMB_CHAINS[k]
     r, h = pos[JI[root]], tips.get(tip, pos[JI[tip]])
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
