@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import fusion, hull, legs, limbs
+from mocap import fusion, hull, legs, limbs, trunk
 from mocap.body import Body
 from mocap.metrics import LIMB_CHAINS
 from mocap.pose import JOINTS, Pose
@@ -318,6 +318,7 @@ class Engine:
             diag.lost = True
             self.reset()
             return pos, conf
+        found = [c.name for c in rig if c.name in records and records[c.name].found]
         prev = self.previous
         top_rec = records.get(self.top.name) if self.top is not None else None
         if top_rec is not None and not top_rec.found:
@@ -421,44 +422,23 @@ class Engine:
             start = prev[JI["torso"]] if prev is not None else None
             if start is None or not np.all(np.isfinite(start)):
                 start = mid_hip + body.shoulder_height * fusion.UP
-            found = [c.name for c in rig if c.name in records and records[c.name].found]
             t0 = time.perf_counter()
             trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found], start,
                                         prm.trunk_radius * body.shoulder_height)
             diag.timings["hull"] = time.perf_counter() - t0
         if trunk_fit is not None:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
-            # facing: across the hull's shoulder line (sign from continuity), trusted
-            # in proportion to how flat the trunk is
-            f = fusion.horizontal(np.cross(trunk_fit.across, fusion.UP))
-            if np.all(np.isfinite(f)):
-                f = f if f @ self.facing >= 0 else -f
-                w = float(np.clip((trunk_fit.flatness - prm.flat_below) / 0.3, 0.0, 1.0))
-                blended = fusion.horizontal(self.facing + w * (f - self.facing))
-                if np.all(np.isfinite(blended)):
-                    self.facing = blended
+            self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)
         elif top_rec is not None:
-            # the paper: facing from the top view (sign from continuity)
-            f = fusion.facing_from_top(self.top, top_rec, body.shoulder_z, self.facing)
-            if f is not None:
-                # a rounder region (an arm across the chest survives the opening) says
-                # less about the direction: trust it in proportion to its elongation
-                w = float(np.clip((top_rec.elongation - prm.round_below) / 0.4, 0.0, 1.0))
-                blended = fusion.horizontal(self.facing + w * (f - self.facing))
-                if np.all(np.isfinite(blended)):
-                    self.facing = blended
+            self.facing = trunk.top_facing(self.top, top_rec, body, self.facing,
+                                           prm.round_below)
         facing = self.facing
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
         choice = fusion.select_views(rig, mid_hip, facing, side_found)
         diag.front, diag.side = choice.front, choice.side
-        # the head top lies a trunk and a head above the pelvis (a raised hand does not)
-        head_reach = 2 * body.shoulder_height + body.head_top_above_shoulders
-        reach = (mid_hip, head_reach + 0.15, max(0.2, head_reach - 0.4))
-        if trunk_fit is not None:
-            # up the hull's trunk axis, a head's nod away at most
-            reach = (trunk_fit.centre + trunk_fit.up * (
-                body.shoulder_height + body.head_top_above_shoulders), prm.head_radius)
-        consensus("head", side_found, reach=reach, z_range=(mid_hip[2] + 0.1, 2.6))
+        consensus("head", side_found, reach=trunk.head_reach(body, mid_hip, trunk_fit,
+                                                             prm.head_radius),
+                  z_range=(mid_hip[2] + 0.1, 2.6))
         if trunk_fit is not None and trunk_fit.top is not None and \
                 len(diag.views.get("head", ())) < 2:
             # no contour maximum at the head (arms raised around it): the hull's top
@@ -467,29 +447,16 @@ class Engine:
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
-                trunk = trunk_fit.up
-                if np.all(np.isfinite(head)):
-                    # the spine bends: the upper trunk points between the trunk's axis
-                    # and the head (measured: shoulders 10 mm nearer in punches)
-                    to_head = head - trunk_fit.centre
-                    upper = trunk + to_head / np.linalg.norm(to_head)
-                    trunk = upper / np.linalg.norm(upper)
-                mid_sh = trunk_fit.centre + trunk * body.shoulder_height
+                mid_hip, mid_sh, up = trunk.hull_trunk(trunk_fit, body, head)
             else:
-                mid_hip, mid_sh, trunk = self._paper_trunk(mid_hip, head, top_rec)
-            left = fusion.left_of(facing)
-            left = left - (left @ trunk) * trunk
-            left /= np.linalg.norm(left)
-            pos[JI["torso"]] = 0.5 * (mid_hip + mid_sh)
-            pos[JI["l_shoulder"]] = mid_sh + left * body.shoulder_width / 2
-            pos[JI["r_shoulder"]] = mid_sh - left * body.shoulder_width / 2
-            pos[JI["l_hip"]] = mid_hip + left * body.hip_width / 2
-            pos[JI["r_hip"]] = mid_hip - left * body.hip_width / 2
+                mid_hip, mid_sh, up = trunk.paper_trunk(self.top, top_rec, body, mid_hip, head)
             c_trunk = 0.9 if trunk_fit is not None else (
                 0.8 if np.all(np.isfinite(head)) else 0.5)
-            for n in ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"):
-                conf[JI[n]] = c_trunk
+            for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():
+                pos[JI[n]], conf[JI[n]] = p, c_trunk
         reach_leg = 1.15 * (body.thigh + body.shank)
+        reach_arm = 1.15 * (body.upper_arm + body.forearm)
+        fold_arm = 0.8 * abs(body.forearm - body.upper_arm)
         # feet from the pooled foot candidates (a view's labels swap when the legs
         # cross in it), ordered left/right across the facing
         # a foot just found again has a stale prior: its continuity must not decide
@@ -504,21 +471,12 @@ class Engine:
         for k, foot in enumerate(("l_foot", "r_foot")):
             if feet[k] is not None:
                 continue
-            # a foot kicked up fast leaves its 2D track: the views' unlabelled contour
+            # a foot kicked up fast leaves its 2D track: the views' other contour
             # maxima, beyond an arm's reach of both shoulders (no hand), confirmed by
             # three views or more
-            pool = {}
-            for n in side_found:
-                r = records[n]
-                # (a maximum the view calls a hand may be the foot: no hand reaches
-                # past an arm's length from the shoulders, tested below)
-                taken = [q for f, q in r.features.items() if not f.endswith("_hand")]
-                free = [q for q in r.maxima if all(np.hypot(*(q - g)) > 6.0 for g in taken)]
-                if free:
-                    pool[n] = np.array(free)
+            pool = legs.untracked_maxima({n: records[n] for n in side_found})
             other = feet[1 - k][0][None] if feet[1 - k] is not None else np.zeros((0, 3))
             shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
-            reach_arm = 1.15 * (body.upper_arm + body.forearm)
             avoid = (np.vstack([shoulders, other]),
                      np.r_[np.full(2, reach_arm), np.full(len(other), 0.15)])
             r = fusion.consensus_point(rig, pool, prm.max_stereo_error, None,
@@ -531,7 +489,6 @@ class Engine:
         # found: in the analysis process when there is one. The knees are searched
         # from the contour's foot points (their circle was measured with them); the
         # foot landmark is the toe tip.
-        found = [c.name for c in rig if c.name in records and records[c.name].found]
         feet_idx = [JI["l_foot"], JI["r_foot"]]
         job = {
             "found": found, "pos": pos.copy(), "previous": prev, "facing": self.facing,
@@ -545,12 +502,14 @@ class Engine:
             "hips": 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]]),
         }
         t_legs = time.perf_counter()
+        sils = limbs.SilhouetteSet(rig, found, [records[n].mask for n in found])
         if self._worker is not None:
             self._worker.submit_legs(job, {n: records[n].mask for n in found
                                            if n in self.analyzers})
             legs_out = None
         else:
-            legs_out = legs.finish_legs(rig, body, {n: records[n].mask for n in found}, job)
+            legs_out = legs.finish_legs(rig, body, {n: records[n].mask for n in found}, job,
+                                        sils)
         t_legs = time.perf_counter() - t_legs
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
@@ -559,8 +518,6 @@ class Engine:
         if top_rec is not None and np.all(np.isfinite(mid_hip)):
             a = self.top.project(np.array([mid_hip, mid_hip + 0.3 * facing]))
             facing_px = a[1] - a[0]
-        reach_arm = 1.15 * (body.upper_arm + body.forearm)
-        fold_arm = 0.8 * abs(body.forearm - body.upper_arm)
         hands = consensus_pair(("l_hand", "r_hand"), hand_views,
                                tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr"),
                                avoid=(pos[[JI["l_shoulder"], JI["r_shoulder"],
@@ -581,7 +538,6 @@ class Engine:
         seen = np.all(np.isfinite(head)) or trunk_fit is not None
         self.missed = 0 if seen else self.missed + 1
         t0 = time.perf_counter()
-        sils = limbs.SilhouetteSet(rig, found, [records[n].mask for n in found])
         joints = {k: legs.limb_joint(k, body, pos, {}, prev, self.facing, prm.limb_method,
                                      sils) for k in legs.ELBOWS}
         if legs_out is None:
@@ -611,32 +567,3 @@ class Engine:
                 self.velocity = prm.velocity_damping * step
             self.previous = merged
         return pos, conf
-
-    def _paper_trunk(self, mid_hip, head, top_rec):
-        """The paper's trunk: mid-hip from the silhouette centroids, mid-shoulder on the
-        top view's arm-free core ray, (mid_hip, mid_shoulder, up unit vector)."""
-        body = self.body
-        trunk = fusion.UP
-        mid_sh = None
-        if np.all(np.isfinite(head)) and top_rec is not None and \
-                top_rec.core_centroid is not None:
-            # the top view's arm-free region is head and shoulders: its centroid's
-            # ray at the shoulders' height (head top - head_top_above_shoulders)
-            mid_sh = fusion.ray_plane_z(self.top, top_rec.core_centroid,
-                                        head[2] - body.head_top_above_shoulders)
-        if mid_sh is not None and not (np.all(np.isfinite(mid_sh)) and
-                                       np.linalg.norm((mid_sh - head)[:2]) < 0.2):
-            mid_sh = None  # the region is not head and shoulders (a leg kicked up)
-        if mid_sh is not None:
-            d = mid_sh - mid_hip
-            if np.linalg.norm(d) > 0.2 and d[2] > 0:
-                trunk = d / np.linalg.norm(d)
-            mid_hip = mid_sh - trunk * 2 * body.shoulder_height
-        else:
-            if np.all(np.isfinite(head)):
-                d = head - mid_hip
-                if np.linalg.norm(d) > 0.3 and d[2] > 0:
-                    trunk = d / np.linalg.norm(d)
-            mid_sh = mid_hip + trunk * 2 * body.shoulder_height
-        return mid_hip, mid_sh, trunk
-

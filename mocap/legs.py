@@ -14,6 +14,7 @@ from mocap.body import Body
 from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import J as JI
 from mocap.rig import Rig
+from mocap.views import ViewRecord
 
 KNEES = (2, 3)
 """Rows of :data:`mocap.metrics.LIMB_CHAINS` that are legs."""
@@ -95,11 +96,28 @@ def limb_joint(
     return j, 0.3 + 0.6 * score, ik
 
 
-def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict) -> dict:
+def untracked_maxima(records: Mapping[str, ViewRecord], min_px: float = 6.0
+                     ) -> dict[str, np.ndarray]:
+    """camera -> (K, 2) pixels: each view's contour maxima that its 2D tracking did not
+    call the head or a foot (one it calls a hand may be a foot kicked up: whether a
+    hand can reach it is for 3D to say); views with none are left out."""
+    pool = {}
+    for name, rec in records.items():
+        taken = [q for f, q in rec.features.items() if not f.endswith("_hand")]
+        free = [q for q in rec.maxima if all(np.hypot(*(q - g)) > min_px for g in taken)]
+        if free:
+            pool[name] = np.array(free)
+    return pool
+
+
+def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict,
+                sils: limbs.SilhouetteSet | None = None) -> dict:
     """Toe tips and knees for one frame: ``job`` holds the arguments (see
-    :meth:`mocap.engine.Engine._fuse`); returns ``{"feet": (2, 3), "knees": {k: ...}}``."""
+    :meth:`mocap.engine.Engine._fuse`), ``sils`` the frame's silhouettes when the caller
+    has them; returns ``{"feet": (2, 3), "knees": {k: ...}}``."""
     names = job["found"]
-    sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
+    if sils is None:
+        sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
     knees = {k: limb_joint(k, body, job["pos"], job["tips"], job["previous"], job["facing"],
                            job["method"], sils) for k in KNEES}
     feet = toe_tips(rig, masks, job["feet"], job["facing"], job["views"], job["side"],

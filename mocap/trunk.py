@@ -1,0 +1,117 @@
+"""The trunk as pure functions: its facing, its axis and where it puts shoulders and hips.
+
+Two ways to the trunk, both kept: the paper's (silhouette centroids for the pelvis, the
+top view's arm-free core for the shoulders, the top view's principal axis for the
+facing) and the visual hull's (:func:`mocap.hull.find_trunk`). Everything here is
+metres, world frame, Z up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mocap import fusion
+from mocap.body import Body
+from mocap.hull import Trunk
+from mocap.rig import Camera
+from mocap.views import ViewRecord
+
+TRUNK_LANDMARKS = ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip")
+
+
+def blend_facing(current: np.ndarray, candidate: np.ndarray, weight: float) -> np.ndarray:
+    """``current`` (3,) horizontal unit facing moved ``weight`` in [0, 1] of the way to
+    ``candidate`` (3,), renormalised; ``current`` when the result is undefined."""
+    blended = fusion.horizontal(current + weight * (candidate - current))
+    return blended if np.all(np.isfinite(blended)) else current
+
+
+def hull_facing(fit: Trunk, current: np.ndarray, flat_below: float) -> np.ndarray:
+    """The facing across the hull's shoulder line (its sign the one nearer ``current``),
+    blended into ``current`` in proportion to how flat the trunk is: not at all below
+    ``flat_below``, fully from ``flat_below + 0.3``."""
+    f = fusion.horizontal(np.cross(fit.across, fusion.UP))
+    if not np.all(np.isfinite(f)):
+        return current
+    f = f if f @ current >= 0 else -f
+    return blend_facing(current, f, float(np.clip((fit.flatness - flat_below) / 0.3, 0, 1)))
+
+
+def top_facing(top: Camera, rec: ViewRecord, body: Body, current: np.ndarray,
+               round_below: float) -> np.ndarray:
+    """The paper's facing from the top view's principal axis (sign from continuity),
+    blended into ``current`` in proportion to the region's elongation: a rounder region
+    (an arm across the chest survives the opening) says less about the direction."""
+    f = fusion.facing_from_top(top, rec, body.shoulder_z, current)
+    if f is None:
+        return current
+    return blend_facing(current, f, float(np.clip((rec.elongation - round_below) / 0.4, 0, 1)))
+
+
+def head_reach(body: Body, mid_hip: np.ndarray, fit: Trunk | None, radius: float) -> tuple:
+    """Where the head top may be, as :func:`mocap.fusion.consensus_point`'s ``reach``:
+    within ``radius`` of the hull trunk's axis end (a trunk and a head above the
+    torso), or without a hull a trunk and a head from the pelvis (a raised hand is not
+    that far)."""
+    if fit is not None:
+        return fit.centre + fit.up * (body.shoulder_height + body.head_top_above_shoulders), \
+            radius
+    r = 2 * body.shoulder_height + body.head_top_above_shoulders
+    return mid_hip, r + 0.15, max(0.2, r - 0.4)
+
+
+def hull_trunk(fit: Trunk, body: Body, head: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray]:
+    """(mid_hip (3,), mid_shoulder (3,), upper trunk's unit direction (3,)) from the
+    hull: the pelvis down the hull's axis; the spine bends, so the upper trunk points
+    between the axis and the head when the head is known (measured: shoulders 10 mm
+    nearer in punches)."""
+    mid_hip = fit.centre - fit.up * body.shoulder_height
+    up = fit.up
+    if np.all(np.isfinite(head)):
+        to_head = head - fit.centre
+        upper = up + to_head / np.linalg.norm(to_head)
+        up = upper / np.linalg.norm(upper)
+    return mid_hip, fit.centre + up * body.shoulder_height, up
+
+
+def paper_trunk(top: Camera | None, rec: ViewRecord | None, body: Body,
+                mid_hip: np.ndarray, head: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                np.ndarray]:
+    """The paper's trunk: (mid_hip, mid_shoulder, up unit vector), each (3,). The
+    mid-hip from the silhouette centroids (``mid_hip``); the mid-shoulder on the top
+    view's arm-free core ray at the shoulders' height below the head top."""
+    up = fusion.UP
+    mid_sh = None
+    if np.all(np.isfinite(head)) and rec is not None and rec.core_centroid is not None:
+        mid_sh = fusion.ray_plane_z(top, rec.core_centroid,
+                                    head[2] - body.head_top_above_shoulders)
+    if mid_sh is not None and not (np.all(np.isfinite(mid_sh)) and
+                                   np.linalg.norm((mid_sh - head)[:2]) < 0.2):
+        mid_sh = None  # the region is not head and shoulders (a leg kicked up)
+    if mid_sh is not None:
+        d = mid_sh - mid_hip
+        if np.linalg.norm(d) > 0.2 and d[2] > 0:
+            up = d / np.linalg.norm(d)
+        return mid_sh - up * 2 * body.shoulder_height, mid_sh, up
+    if np.all(np.isfinite(head)):
+        d = head - mid_hip
+        if np.linalg.norm(d) > 0.3 and d[2] > 0:
+            up = d / np.linalg.norm(d)
+    return mid_hip, mid_hip + up * 2 * body.shoulder_height, up
+
+
+def place_trunk(mid_hip: np.ndarray, mid_sh: np.ndarray, up: np.ndarray,
+                facing: np.ndarray, body: Body) -> dict[str, np.ndarray]:
+    """The :data:`TRUNK_LANDMARKS` (3,) each: the shoulder and hip lines across the
+    facing, square to ``up``, the body's widths apart."""
+    left = fusion.left_of(facing)
+    left = left - (left @ up) * up
+    left /= np.linalg.norm(left)
+    return {
+        "torso": 0.5 * (mid_hip + mid_sh),
+        "l_shoulder": mid_sh + left * body.shoulder_width / 2,
+        "r_shoulder": mid_sh - left * body.shoulder_width / 2,
+        "l_hip": mid_hip + left * body.hip_width / 2,
+        "r_hip": mid_hip - left * body.hip_width / 2,
+    }
