@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import fusion, hull, legs, limbs, trunk
+from mocap import candidates, fusion, hull, legs, limbs, trunk
 from mocap.body import Body
 from mocap.metrics import LIMB_CHAINS
 from mocap.pose import JOINTS, Pose
@@ -36,6 +36,8 @@ LIMB_METHODS = ("paper", "bones", "ik")
 
 
 TRUNK_METHODS = ("hull", "paper")
+HANDS = ("l_hand", "r_hand")
+FEET = ("l_foot", "r_foot")
 
 
 @dataclass(frozen=True)
@@ -350,64 +352,12 @@ class Engine:
                     r = r2
             return put(name, r, c)
 
-        def consensus_pair(names, cams, reaches, avoid=None, colour=False, side=None,
-                           gate=True, low=None, **kw):
-            pools, labels = {}, {}
-            for n in cams:
-                got = [(records[n].features[f], k) for k, f in enumerate(names)
-                       if f in records[n].features]
-                if low is not None and len(got) < len(names):
-                    # a view that lost a foot's label: its unlabelled contour maxima
-                    # below the height ``low`` (3,) projects to
-                    y = rig[n].project(low[None])[0, 1]
-                    for q in records[n].maxima:
-                        if q[1] > y and all(np.hypot(*(q - g[0])) > 6.0 for g in got):
-                            got.append((q, -1))
-                if got:
-                    pools[n] = np.array([g[0] for g in got])
-                    labels[n] = np.array([g[1] for g in got])
-            priors = tuple(prev[JI[f]] + self.velocity[JI[f]] if prev is not None else None
-                           for f in names)
-            res = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors,
-                                             reaches, avoid, labels=labels, side=side,
-                                             **kw))
-            if colour and any(r is None for r in res):
-                # a hand off the contour (in front of the body): its skin-coloured blob
-                # ends, in the views that agree, minus the points the other hand used
-                for k in range(len(names)):
-                    if res[k] is not None:
-                        continue
-                    skin = {}
-                    for n in cams:
-                        r = records[n]
-                        pts = [r.features[f] for f in names if f in r.features]
-                        pts += list(r.colour_hands)
-                        if pts:
-                            skin[n] = np.array(pts)
-                    # a forearm's blob ends at the elbow too, an upper arm from its
-                    # shoulder: nothing that near either shoulder is taken for a hand
-                    pts = avoid[0]
-                    radii = np.maximum(np.asarray(avoid[1], dtype=np.float64),
-                                       prm.skin_shoulder_gap * (np.arange(len(pts)) < 2))
-                    other = res[1 - k]
-                    if other is not None:
-                        pts = np.vstack([pts, other[0][None]])
-                        radii = np.append(radii, fold_arm)
-                    avoid_k = (pts, radii)
-                    res[k] = fusion.consensus_point(rig, skin, prm.max_stereo_error,
-                                                    priors[k], reach=reaches[k],
-                                                    avoid=avoid_k)
-            out = []
-            for k, (f, r) in enumerate(zip(names, res, strict=True)):
-                if gate and r is not None and len(r[2]) < prm.min_hand_views:
-                    # two views always roughly agree (their rays nearly cross): only
-                    # near where the hand just was is such a pair believed
-                    p = priors[k]
-                    if p is None or not np.all(np.isfinite(p)) or \
-                            np.linalg.norm(r[0] - p) > prm.pair_radius:
-                        r = None
-                out.append(put(f, r, 1.0 if r is None or len(r[2]) > 2 else 0.5))
-            return out
+        def pair_confidence(r):
+            return 1.0 if r is None or len(r[2]) > 2 else 0.5  # two views agree easily
+
+        def priors_of(names):
+            return tuple(prev[JI[f]] + self.velocity[JI[f]] if prev is not None else None
+                         for f in names)
 
         # the silhouette centroid (the paper's torso point) lies at the pelvis: the
         # mid-hip, measured; all side views' centroid rays, linear triangulation
@@ -462,19 +412,22 @@ class Engine:
         # a foot just found again has a stale prior: its continuity must not decide
         # which foot is which (the other foot's still counts)
         pairing = dict(prm.feet_pairing, stale=self.feet_lost)
-        feet = consensus_pair(("l_foot", "r_foot"), side_found,
-                              tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"),
-                              side=fusion.left_of(facing), gate=False,
-                              low=np.array([mid_hip[0], mid_hip[1], prm.foot_search_below]),
-                              z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
-        feet = list(feet)
+        low = np.array([mid_hip[0], mid_hip[1], prm.foot_search_below])
+        rows = rig.project(low[None], side_found)[:, 0, 1]
+        pools, labels = candidates.labelled({n: records[n] for n in side_found}, FEET,
+                                            below=dict(zip(side_found, rows, strict=True)))
+        feet = fusion.consensus_pair(
+            rig, pools, prm.max_stereo_error, priors_of(FEET),
+            tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"), labels=labels,
+            side=fusion.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
+        feet = [put(f, r, pair_confidence(r)) for f, r in zip(FEET, feet, strict=True)]
         for k, foot in enumerate(("l_foot", "r_foot")):
             if feet[k] is not None:
                 continue
             # a foot kicked up fast leaves its 2D track: the views' other contour
             # maxima, beyond an arm's reach of both shoulders (no hand), confirmed by
             # three views or more
-            pool = legs.untracked_maxima({n: records[n] for n in side_found})
+            pool = candidates.untracked_maxima({n: records[n] for n in side_found})
             other = feet[1 - k][0][None] if feet[1 - k] is not None else np.zeros((0, 3))
             shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
             avoid = (np.vstack([shoulders, other]),
@@ -518,13 +471,40 @@ class Engine:
         if top_rec is not None and np.all(np.isfinite(mid_hip)):
             a = self.top.project(np.array([mid_hip, mid_hip + 0.3 * facing]))
             facing_px = a[1] - a[0]
-        hands = consensus_pair(("l_hand", "r_hand"), hand_views,
-                               tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr"),
-                               avoid=(pos[[JI["l_shoulder"], JI["r_shoulder"],
-                                           JI["l_foot"], JI["r_foot"]]],
-                                      np.array([fold_arm, fold_arm, 0.15, 0.15])),
-                               colour=True, side=fusion.left_of(facing))
-        for hand, r in zip(("l_hand", "r_hand"), hands, strict=True):
+        hand_recs = {n: records[n] for n in hand_views}
+        reaches = tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr")
+        shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
+        avoid = (np.vstack([shoulders, pos[feet_idx]]),
+                 np.array([fold_arm, fold_arm, 0.15, 0.15]))
+        priors = priors_of(HANDS)
+        pools, labels = candidates.labelled(hand_recs, HANDS)
+        hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
+                                           avoid, labels=labels, side=fusion.left_of(facing)))
+        for k in range(2):
+            if hands[k] is not None:
+                continue
+            # a hand off the contour (in front of the body): its skin-coloured blob ends,
+            # in the views that agree. A forearm's blob ends at the elbow too, an upper
+            # arm from its shoulder: nothing that near either shoulder is a hand; nor
+            # where the other hand is.
+            pts = avoid[0]
+            radii = np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)), avoid[1][2:]]
+            if hands[1 - k] is not None:
+                pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
+            hands[k] = fusion.consensus_point(rig, candidates.skin(hand_recs, HANDS),
+                                              prm.max_stereo_error, priors[k],
+                                              reach=reaches[k], avoid=(pts, radii))
+        for k, hand in enumerate(HANDS):
+            r = hands[k]
+            if r is not None and len(r[2]) < prm.min_hand_views:
+                # two views always roughly agree (their rays nearly cross): only near
+                # where the hand just was is such a pair believed
+                p = priors[k]
+                if p is None or not np.all(np.isfinite(p)) or \
+                        np.linalg.norm(r[0] - p) > prm.pair_radius:
+                    r = None
+            hands[k] = put(hand, r, pair_confidence(r))
+        for hand, r in zip(HANDS, hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...
             tip = top_rec.features.get(hand) if top_rec is not None else None
             rule = "front"

@@ -14,7 +14,6 @@ from mocap.body import Body
 from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import J as JI
 from mocap.rig import Rig
-from mocap.views import ViewRecord
 
 KNEES = (2, 3)
 """Rows of :data:`mocap.metrics.LIMB_CHAINS` that are legs."""
@@ -94,20 +93,6 @@ def limb_joint(
         return j, 0.8 if ok else 0.3, ik
     j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils)
     return j, 0.3 + 0.6 * score, ik
-
-
-def untracked_maxima(records: Mapping[str, ViewRecord], min_px: float = 6.0
-                     ) -> dict[str, np.ndarray]:
-    """camera -> (K, 2) pixels: each view's contour maxima that its 2D tracking did not
-    call the head or a foot (one it calls a hand may be a foot kicked up: whether a
-    hand can reach it is for 3D to say); views with none are left out."""
-    pool = {}
-    for name, rec in records.items():
-        taken = [q for f, q in rec.features.items() if not f.endswith("_hand")]
-        free = [q for q in rec.maxima if all(np.hypot(*(q - g)) > min_px for g in taken)]
-        if free:
-            pool[name] = np.array(free)
-    return pool
 
 
 def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict,

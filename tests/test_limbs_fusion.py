@@ -132,3 +132,22 @@ def test_pair_follows_priors_then_left_right_once_a_prior_is_stale():
                           reach, side=side, side_bonus=0.2, stale=(False, True))
     np.testing.assert_allclose(a[0], left_foot, atol=0.01)
     assert b is None
+
+
+def test_view_candidates_pool_labels_and_untracked_maxima():
+    from mocap import candidates
+    from mocap.views import ViewRecord
+
+    rec = ViewRecord("h0", "side", found=True,
+                     maxima=np.array([[10.0, 90.0], [50.0, 95.0], [80.0, 20.0], [12.0, 91.0]]),
+                     features={"l_foot": np.array([10.0, 90.0]), "r_hand": np.array([80.0, 20.0])},
+                     colour_hands=np.array([[60.0, 40.0]]))
+    pools, labels = candidates.labelled({"h0": rec}, ("l_foot", "r_foot"), below={"h0": 60.0})
+    # the lost right foot: low maxima not already offered (12, 91 is the left foot)
+    np.testing.assert_array_equal(pools["h0"], [[10, 90], [50, 95]])
+    np.testing.assert_array_equal(labels["h0"], [0, -1])
+    skin = candidates.skin({"h0": rec}, ("l_hand", "r_hand"))
+    np.testing.assert_array_equal(skin["h0"], [[80, 20], [60, 40]])
+    # untracked: everything but the head and feet labels (a "hand" may be a foot)
+    free = candidates.untracked_maxima({"h0": rec})
+    np.testing.assert_array_equal(free["h0"], [[50, 95], [80, 20]])

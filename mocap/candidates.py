@@ -1,0 +1,67 @@
+"""What each view offers as 2D candidates for a landmark, from its analysis record.
+
+The fusion (:mod:`mocap.fusion`) triangulates whatever the views offer; these pure
+functions decide what that is: the tracked feature labels, the contour maxima the
+tracking left unlabelled, the ends of skin-coloured blobs. Pixels are distorted image
+pixels, ``(K, 2) float64``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from mocap.views import ViewRecord
+
+SAME_PX = 6.0
+"""Candidates nearer than this (pixels) to one already offered are the same point."""
+
+
+def _new(q: np.ndarray, taken: Sequence[np.ndarray]) -> bool:
+    return all(np.hypot(*(q - g)) > SAME_PX for g in taken)
+
+
+def labelled(
+    records: Mapping[str, ViewRecord], names: Sequence[str],
+    below: Mapping[str, float] | None = None,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Each view's features labelled as any of ``names`` (a left/right pair), pooled:
+    ``(pools, labels)``, camera -> (K, 2) pixels and camera -> (K,) int, the index in
+    ``names`` of the label, -1 unlabelled. A view that lost one of the labels also
+    offers its unlabelled contour maxima below image row ``below[camera]`` (the feet:
+    a view's labels swap or vanish as the legs cross in it)."""
+    pools, labels = {}, {}
+    for n, rec in records.items():
+        got = [(rec.features[f], k) for k, f in enumerate(names) if f in rec.features]
+        if below is not None and n in below and len(got) < len(names):
+            got += [(q, -1) for q in rec.maxima
+                    if q[1] > below[n] and _new(q, [g[0] for g in got])]
+        if got:
+            pools[n] = np.array([g[0] for g in got])
+            labels[n] = np.array([g[1] for g in got])
+    return pools, labels
+
+
+def skin(records: Mapping[str, ViewRecord], names: Sequence[str]) -> dict[str, np.ndarray]:
+    """camera -> (K, 2) pixels: the features labelled as ``names`` plus both ends of
+    each skin-coloured blob (a hand off the contour, in front of the body)."""
+    out = {}
+    for n, rec in records.items():
+        pts = [rec.features[f] for f in names if f in rec.features] + list(rec.colour_hands)
+        if pts:
+            out[n] = np.array(pts)
+    return out
+
+
+def untracked_maxima(records: Mapping[str, ViewRecord]) -> dict[str, np.ndarray]:
+    """camera -> (K, 2) pixels: each view's contour maxima that its 2D tracking did not
+    call the head or a foot (one it calls a hand may be a foot kicked up: whether a
+    hand can reach it is for 3D to say); views with none are left out."""
+    pool = {}
+    for name, rec in records.items():
+        taken = [q for f, q in rec.features.items() if not f.endswith("_hand")]
+        free = [q for q in rec.maxima if _new(q, taken)]
+        if free:
+            pool[name] = np.array(free)
+    return pool
