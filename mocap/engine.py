@@ -118,16 +118,14 @@ class EngineParams:
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
 
     def __post_init__(self) -> None:
-        if self.trunk not in TRUNK_METHODS:
-            raise ValueError(
-                f"EngineParams: field 'trunk': expected one of {TRUNK_METHODS}, "
-                f"got {self.trunk!r}"
-            )
-        if self.limb_method not in LIMB_METHODS:
-            raise ValueError(
-                f"EngineParams: field 'limb_method': expected one of {LIMB_METHODS}, "
-                f"got {self.limb_method!r}"
-            )
+        for name, allowed in (("trunk", TRUNK_METHODS), ("limb_method", LIMB_METHODS)):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"EngineParams: field '{name}': expected one of "
+                                 f"{allowed}, got {value!r}")
+        if self.processes not in (1, 2):
+            raise ValueError(f"EngineParams: field 'processes': expected 1 or 2, "
+                             f"got {self.processes!r}")
 
 
 @dataclass
@@ -250,13 +248,12 @@ class Engine:
         if self.previous is None:
             return {}
         # all views in one projection (what view_hints does camera by camera)
-        feats = [JI[n] for n in SIDE_FEATURES]
-        px = self.rig.project(self.previous[feats])  # (C, 5, 2)
+        px = self.rig.project(self.previous[[JI[n] for n in SIDE_FEATURES]])  # (C, 5, 2)
         out = {}
         for cam, p in zip(self.rig, px, strict=True):
             names = TOP_FEATURES if cam.role == "top" else SIDE_FEATURES
-            out[cam.name] = {n: p[SIDE_FEATURES.index(n)] if np.all(np.isfinite(
-                p[SIDE_FEATURES.index(n)])) else None for n in names}
+            out[cam.name] = {n: q if np.all(np.isfinite(q)) else None
+                             for n, q in zip(SIDE_FEATURES, p, strict=True) if n in names}
         return out
 
     def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:

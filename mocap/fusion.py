@@ -111,6 +111,16 @@ def shoulder_pixels(top_cam: Camera, body: Body, z: float) -> float:
     return body.shoulder_width * top_cam.K[0, 0] / max(depth, 1e-3)
 
 
+def in_reach(points: np.ndarray, reach: tuple | None) -> np.ndarray:
+    """(N,) bool: which of ``points`` (N, 3) lie inside ``reach`` = ``(centre (3,),
+    radius m[, inner radius m])`` and outside its inner sphere; all True without a
+    reach (or with an unknown centre)."""
+    if reach is None or not np.all(np.isfinite(reach[0])):
+        return np.ones(len(points), bool)
+    dist = np.linalg.norm(points - reach[0], axis=1)
+    return (dist < reach[1]) & (dist > (reach[2] if len(reach) > 2 else 0.0))
+
+
 def consensus_point(
     rig: Rig,
     observations: dict[str, np.ndarray],
@@ -179,9 +189,7 @@ def consensus_point(
     mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
     valid = np.all(np.isfinite(props), axis=1) & (count >= 2)
     valid &= (props[:, 2] > z_range[0]) & (props[:, 2] < z_range[1])
-    if reach is not None and np.all(np.isfinite(reach[0])):
-        dist = np.linalg.norm(props - reach[0], axis=1)
-        valid &= (dist < reach[1]) & (dist > (reach[2] if len(reach) > 2 else 0.0))
+    valid &= in_reach(props, reach)
     if avoid is not None:
         pts_avoid = np.asarray(avoid[0], dtype=np.float64).reshape(-1, 3)
         pts_avoid = pts_avoid[np.all(np.isfinite(pts_avoid), axis=1)]
@@ -329,12 +337,7 @@ def consensus_pair(
         return side_bonus * float(np.clip(gap / scale, -1.0, 1.0))
 
     def reachable(k, point):
-        reach = reaches[k]
-        if reach is None or not np.all(np.isfinite(reach[0])):
-            return True
-        dist = np.linalg.norm(point - reach[0])
-        inner = reach[2] if len(reach) > 2 else 0.0
-        return inner < dist < reach[1]
+        return bool(in_reach(point[None], reaches[k])[0])
 
     # each landmark alone on the whole pool; when they do not compete for a candidate,
     # either order gives these same two (the best of a pool is the best of any part
