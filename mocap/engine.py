@@ -6,12 +6,17 @@
    :class:`~mocap.views.ViewRecord` (silhouette, contour, Lv maxima, labelled
    features; the top camera also the arm-free region and its principal axis), guided
    by hints: the previous pose projected into that view;
-2. fusion (:mod:`mocap.fusion`) chooses views from the facing direction and
-   triangulates head, torso, hands and feet, places shoulders and hips;
-3. limbs (:mod:`mocap.limbs`) find elbows and knees on their circles.
+2. the trunk and its facing (:mod:`mocap.trunk`, from the visual hull of
+   :mod:`mocap.hull` or the paper's top view) place shoulders and hips;
+3. fusion (:mod:`mocap.fusion`) triangulates head, feet and hands from what each view
+   offers (:mod:`mocap.candidates`);
+4. the legs and arms are finished (:mod:`mocap.legs`: toe tips, elbows and knees on
+   their circles, :mod:`mocap.limbs`), the legs in the analysis process when there is
+   one (:mod:`mocap.workers`).
 
 The engine sees only images, the rig and the body file. State across frames: the
-analyzers' previous contour positions, the previous pose and the facing direction.
+analyzers' previous contour positions, the previous pose and its velocity, the facing
+direction and which feet were lost.
 """
 
 from __future__ import annotations
