@@ -54,6 +54,25 @@ def skin(records: Mapping[str, ViewRecord], names: Sequence[str]) -> dict[str, n
     return out
 
 
+def skin_far_ends(
+    ends: Mapping[str, np.ndarray], near: Mapping[str, np.ndarray], radius: float,
+) -> dict[str, np.ndarray]:
+    """camera -> (K, 2) pixels: the far ends of the skin blobs that have one end within
+    ``radius`` px of ``near[camera]`` (2,) (where a point projects in that view), from
+    each view's blob ends ``ends[camera]`` ((2K, 2), as ``ViewRecord.colour_hands``): a
+    forearm's blob runs from the elbow to the hand, so from a point at one end these
+    are the other; views with none are left out."""
+    out = {}
+    for n, q in near.items():
+        e = ends.get(n)
+        if e is None or len(e) < 2:
+            continue
+        close = np.flatnonzero(np.hypot(*(e - q).T) <= radius)
+        if len(close):
+            out[n] = e[close ^ 1]
+    return out
+
+
 def untracked_maxima(records: Mapping[str, ViewRecord]) -> dict[str, np.ndarray]:
     """camera -> (K, 2) pixels: each view's contour maxima that its 2D tracking did not
     call the head or a foot (one it calls a hand may be a foot kicked up: whether a

@@ -57,33 +57,28 @@ def hand_candidates(
     height_px: float,
     params: SkinParams,
 ) -> np.ndarray:
-    """Hand-tip candidates from skin blobs, (K, 2) float64 pixels.
+    """Hand-tip candidates from skin blobs, (2K, 2) float64 pixels.
 
-    Each blob away from the head gives both ends of its long axis.
+    Each blob of at least ``params.min_area`` pixels (its outline's area) away from the
+    head gives both ends of its long axis (rows 2k and 2k + 1), found on the blob's
+    outline: a region's extremes along any direction, and its nearest point to the
+    head, lie on its boundary.
     """
-    box = cv2.boundingRect(cv2.findNonZero(skin)) if skin.any() else None
-    if box is None:
-        return np.zeros((0, 2))
-    bx, by, bw, bh = box
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(
-        skin[by : by + bh, bx : bx + bw], connectivity=8)
+    contours, _ = cv2.findContours(skin, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out = []
-    for k in range(1, n):
-        if stats[k, cv2.CC_STAT_AREA] < params.min_area:
+    has_head = head is not None and bool(np.all(np.isfinite(head)))
+    for c in contours:
+        m = cv2.moments(c)
+        if m["m00"] < params.min_area:
             continue
-        x, y, w, h = stats[k, :4]
-        ys, xs = np.nonzero(labels[y : y + h, x : x + w] == k)
-        pts = np.stack([xs + x + bx, ys + y + by], axis=1).astype(np.float64)
-        if head is not None and np.all(np.isfinite(head)):
-            if np.min(np.linalg.norm(pts - head, axis=1)) < params.head_radius * height_px:
-                continue
-        mean = pts.mean(axis=0)
-        d = pts - mean
-        _, v = np.linalg.eigh(d.T @ d)
-        proj = d @ v[:, 1]
+        pts = c.reshape(-1, 2).astype(np.float64)
+        if has_head and np.min(np.hypot(*(pts - head).T)) < params.head_radius * height_px:
+            continue
+        # the long axis from the region's second moments
+        angle = 0.5 * np.arctan2(2.0 * m["mu11"], m["mu20"] - m["mu02"])
+        proj = pts @ np.array([np.cos(angle), np.sin(angle)])
         # both ends: which one is the tip (the other the shoulder or elbow end) is
         # decided in 3D, where a hand tip cannot lie at its shoulder
         out.append(pts[np.argmin(proj)])
         out.append(pts[np.argmax(proj)])
     return np.array(out).reshape(-1, 2)
-

@@ -66,6 +66,9 @@ class EngineParams:
             close the engine (or use ``with``) to stop it.
         round_below: top-view elongation under which the body's direction is not
             updated (fully trusted from ``round_below + 0.4``).
+        elbow_margin: a hand found where a forearm's skin blob ends is moved to the
+            blob's far end when it sits this much (m) nearer the upper arm's length
+            from the shoulder than that end does (it is the elbow).
         min_hand_views: a hand seen by fewer views is believed only within
             ``pair_radius`` metres of its previous position (else: not visible).
         trunk: ``"hull"`` (the trunk and its facing from the visual hull around the
@@ -110,6 +113,7 @@ class EngineParams:
     round_below: float = 1.25
     min_hand_views: int = 3
     pair_radius: float = 0.25
+    elbow_margin: float = 0.05
     trunk: str = "hull"
     trunk_radius: float = 1.35
     flat_below: float = 1.1
@@ -480,8 +484,10 @@ class Engine:
                  np.array([fold_arm, fold_arm, 0.15, 0.15]))
         priors = priors_of(HANDS)
         pools, labels = candidates.labelled(hand_recs, HANDS)
+        weak = (prm.min_hand_views, prm.pair_radius)
         hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
-                                           avoid, labels=labels, side=fusion.left_of(facing)))
+                                           avoid, labels=labels, side=fusion.left_of(facing),
+                                           weak=weak))
         for k in range(2):
             if hands[k] is not None:
                 continue
@@ -493,19 +499,18 @@ class Engine:
             radii = np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)), avoid[1][2:]]
             if hands[1 - k] is not None:
                 pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
-            hands[k] = fusion.consensus_point(rig, candidates.skin(hand_recs, HANDS),
-                                              prm.max_stereo_error, priors[k],
-                                              reach=reaches[k], avoid=(pts, radii))
+            r = fusion.consensus_point(rig, candidates.skin(hand_recs, HANDS),
+                                       prm.max_stereo_error, priors[k], reach=reaches[k],
+                                       avoid=(pts, radii))
+            hands[k] = r if fusion.believable(r, priors[k], *weak) else None
+        ends = {n: rec.colour_hands for n, rec in hand_recs.items()}
+        for k in range(2):
+            if hands[k] is not None:
+                hands[k] = fusion.beyond_elbow(rig, hands[k], ends, prm.max_stereo_error,
+                                               shoulders[k], shoulders[1 - k], reaches[k],
+                                               body.upper_arm, prm.elbow_margin)
         for k, hand in enumerate(HANDS):
-            r = hands[k]
-            if r is not None and len(r[2]) < prm.min_hand_views:
-                # two views always roughly agree (their rays nearly cross): only near
-                # where the hand just was is such a pair believed
-                p = priors[k]
-                if p is None or not np.all(np.isfinite(p)) or \
-                        np.linalg.norm(r[0] - p) > prm.pair_radius:
-                    r = None
-            hands[k] = put(hand, r, pair_confidence(r))
+            hands[k] = put(hand, hands[k], pair_confidence(hands[k]))
         for hand, r in zip(HANDS, hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...
             tip = top_rec.features.get(hand) if top_rec is not None else None

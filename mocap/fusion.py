@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mocap import candidates
 from mocap.body import Body
 from mocap.rig import Camera, Rig, closest_point_midpoint
 from mocap.views import ViewRecord
@@ -257,6 +258,56 @@ def refine_point(origins: np.ndarray, directions: np.ndarray) -> np.ndarray | No
     return point
 
 
+def beyond_elbow(
+    rig: Rig, r, ends: dict[str, np.ndarray], threshold: float, shoulder: np.ndarray,
+    other_shoulder: np.ndarray, reach, upper_arm: float, margin: float,
+):
+    """A hand found where its elbow is, moved to the hand; else ``r`` unchanged.
+
+    A bent arm's elbow sticks out of the silhouette while its hand is held against
+    the body, so the views' contours offer the elbow as the hand tip. A forearm's skin
+    blob runs from the elbow to the hand: when ``r``'s point lies within ``3 * margin``
+    of the upper arm's length from ``shoulder`` (3,), and the blobs that end there in
+    two views or more have far ends that agree (within ``threshold`` px, within
+    ``reach`` of the shoulder), and ``r``'s point lies at the ``upper_arm`` length
+    from the shoulder by ``margin`` metres better than that far end does, the far
+    end is the hand -- unless the far end is as likely the other arm's elbow (within
+    ``2 * margin`` of the upper arm's length from ``other_shoulder``: then the blob is
+    the other forearm, ending at its hand).
+
+    Args:
+        r: a :func:`consensus_point` result for the hand.
+        ends: camera -> (2K, 2) skin blob ends, as ``ViewRecord.colour_hands``.
+    Returns:
+        ``r`` or the far end's :func:`consensus_point` result.
+    """
+    def off(p, s):
+        return abs(float(np.linalg.norm(p - s)) - upper_arm)
+
+    if off(r[0], shoulder) > 3 * margin:
+        return r  # not where an elbow can be
+    names = list(ends)
+    near = dict(zip(names, rig.project(r[0][None], names)[:, 0], strict=True))
+    y = consensus_point(rig, candidates.skin_far_ends(ends, near, threshold), threshold,
+                        None, reach=reach)
+    if y is None or np.linalg.norm(y[0] - r[0]) < margin:
+        return r
+    if off(r[0], shoulder) + margin < off(y[0], shoulder) and \
+            off(y[0], other_shoulder) > 2 * margin:
+        return y
+    return r
+
+
+def believable(r, prior: np.ndarray | None, min_views: int, radius: float) -> bool:
+    """Whether a :func:`consensus_point` result (not None) stands: confirmed by at least
+    ``min_views`` views, or within ``radius`` metres of the (3,) prior (where the
+    landmark just was, two views suffice)."""
+    if r is None or len(r[2]) >= min_views:
+        return r is not None
+    return prior is not None and bool(np.all(np.isfinite(prior))) and \
+        float(np.linalg.norm(r[0] - prior)) <= radius
+
+
 def consensus_pair(
     rig: Rig,
     pools: dict[str, np.ndarray],
@@ -274,6 +325,7 @@ def consensus_pair(
     prior_weight: float = 0.45,
     prior_radius: float = 0.5,
     stale: tuple[bool, bool] = (False, False),
+    weak: tuple[int, float] | None = None,
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -290,6 +342,10 @@ def consensus_pair(
         stale: per landmark, whether its prior is out of date (it was not found last
             frame): then the prior is not used and costs the most it can, whatever the
             landmark takes.
+        weak: ``(min_views, radius)``: a landmark confirmed by fewer views is dropped
+            unless within ``radius`` metres of its prior (see :func:`believable`), before
+            assignments are compared: two views' rays nearly cross almost anywhere, so
+            such a pair must not outscore leaving the landmark unfound.
         labels: camera -> (K,) int, 0 or 1 where the view labelled the candidate as the
             left or right landmark, -1 unlabelled: a confirming candidate whose label
             agrees adds ``label_bonus`` (labels count, but less than geometry).
@@ -309,9 +365,10 @@ def consensus_pair(
     def one(k, remaining, rays, tags):
         bonus = ({n: np.where(t == k, label_bonus, 0.0) for n, t in tags.items()}
                  if tags is not None else None)
-        return consensus_point(rig, remaining, threshold, None if stale[k] else priors[k],
-                               reach=reaches[k], avoid=avoid, rays=rays, z_range=z_range,
-                               bonus=bonus)
+        prior = None if stale[k] else priors[k]
+        r = consensus_point(rig, remaining, threshold, prior, reach=reaches[k], avoid=avoid,
+                            rays=rays, z_range=z_range, bonus=bonus)
+        return r if weak is None or believable(r, prior, *weak) else None
 
     def term(k, r, tags):
         """One landmark's share of an assignment's score."""

@@ -50,7 +50,8 @@ class ViewRecord:
         mask: (H, W) uint8 silhouette (kept for the fusion's silhouette tests and
             for pictures; it does not need to travel when fusion runs elsewhere).
         contour: (N, 2) float64 contour points (for pictures).
-        colour_hands: (K, 2) float64 hand-tip candidates from skin colour (side views).
+        colour_hands: (2K, 2) float64 both ends of each skin-coloured blob (hand-tip
+            candidates): rows 2k and 2k + 1 are the ends of blob k.
         core: (H, W) uint8 top camera's region without arms (for pictures), or None.
     """
 
@@ -195,12 +196,11 @@ class ViewAnalyzer:
                 rec.hidden.append(name)
         n = len(contour)
         self.previous = {k: v / n for k, v in assigned.items()}
-        if self.role == "side" and not ("l_hand" in rec.features and "r_hand" in rec.features):
-            # a hand off the contour: look for it by colour
-            skin = skin_mask(image, mask, box, self.skin)
-            height = float(np.ptp(contour.points[:, 1]))
-            rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height,
-                                               self.skin)
+        # skin-coloured blobs: a hand off the contour (in front of the body) shows by its
+        # colour; a forearm's blob tells its hand end from its elbow end
+        skin = skin_mask(image, mask, box, self.skin)
+        height = float(np.ptp(contour.points[:, 1]))
+        rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height, self.skin)
         rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t2
         return rec
 

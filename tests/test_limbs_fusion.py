@@ -151,3 +151,90 @@ def test_view_candidates_pool_labels_and_untracked_maxima():
     # untracked: everything but the head and feet labels (a "hand" may be a foot)
     free = candidates.untracked_maxima({"h0": rec})
     np.testing.assert_array_equal(free["h0"], [[50, 95], [80, 20]])
+
+
+def test_skin_blob_ends_are_the_long_axis_ends_away_from_the_head():
+    import cv2
+
+    from mocap.colour import SkinParams, hand_candidates
+
+    skin = np.zeros((200, 200), np.uint8)
+    # a forearm: a bar from (40, 150) to (120, 100), 10 px thick
+    cv2.line(skin, (40, 150), (120, 100), 255, 10)
+    cv2.circle(skin, (100, 20), 12, 255, -1)  # the face
+    cv2.circle(skin, (180, 180), 2, 255, -1)  # a speck under min_area
+    ends = hand_candidates(skin, np.array([100.0, 10.0]), 180.0, SkinParams())
+    assert ends.shape == (2, 2)
+    # one end near each end of the bar (within the bar's half thickness + 1)
+    got = sorted(ends.tolist())
+    assert np.hypot(*(np.array(got[0]) - [40, 150])) <= 6
+    assert np.hypot(*(np.array(got[1]) - [120, 100])) <= 6
+    # without the head, the face is a blob too
+    assert len(hand_candidates(skin, None, 180.0, SkinParams())) == 4
+
+
+def test_skin_far_ends_pair_each_blob_end_with_the_other():
+    from mocap.candidates import skin_far_ends
+
+    ends = {"a": np.array([[0.0, 0.0], [50.0, 0.0], [100.0, 100.0], [100.0, 140.0]]),
+            "b": np.zeros((0, 2))}
+    far = skin_far_ends(ends, {"a": np.array([98.0, 139.0]), "b": np.array([0.0, 0.0])}, 5.0)
+    np.testing.assert_array_equal(far["a"], [[100, 100]])
+    assert "b" not in far
+    assert skin_far_ends(ends, {"a": np.array([25.0, 0.0])}, 5.0) == {}
+
+
+def test_believable_needs_views_or_the_prior():
+    from mocap.fusion import believable
+
+    r2 = (np.array([0.0, 0.0, 1.0]), 1.0, {"h0": 0, "h1": 0})
+    r3 = (np.array([0.0, 0.0, 1.0]), 1.0, {"h0": 0, "h1": 0, "h2": 0})
+    assert believable(r3, None, 3, 0.25)
+    assert not believable(r2, None, 3, 0.25)
+    assert believable(r2, np.array([0.1, 0.0, 1.0]), 3, 0.25)
+    assert not believable(r2, np.array([0.5, 0.0, 1.0]), 3, 0.25)
+    assert not believable(r2, np.full(3, np.nan), 3, 0.25)
+    assert not believable(None, np.zeros(3), 3, 0.25)
+
+
+def _arm_ends(rig, pairs):
+    """Every camera's skin blob ends for blobs running between 3D point pairs."""
+    names = [c.name for c in rig]
+    out = {n: [] for n in names}
+    for a, b in pairs:
+        px = rig.project(np.array([a, b]), names)
+        for i, n in enumerate(names):
+            out[n] += [px[i, 0], px[i, 1]]
+    return {n: np.array(v) for n, v in out.items()}
+
+
+def test_hand_found_at_its_elbow_moves_to_the_forearm_blob_far_end():
+    """A chambered fist: the elbow sticks out backwards (the contour's tip), the
+    hand is at the hip; the forearm's skin blob runs from one to the other."""
+    from mocap.fusion import beyond_elbow, consensus_point
+
+    rig = _pair_rig()
+    upper = 0.29
+    shoulder, other = np.array([0.0, 0.18, 1.4]), np.array([0.0, -0.18, 1.4])
+    elbow = shoulder + upper * np.array([-0.6, 0.0, -0.8])  # back and down
+    hand = elbow + 0.4 * np.array([0.8, 0.0, -0.6])  # forward and down, to the hip
+    reach = (shoulder, 0.84, 0.12)
+    ends = _arm_ends(rig, [(elbow, hand)])
+    at_elbow = consensus_point(rig, {n: rig.project(elbow[None], [n])[0] for n in ends}, 8.0)
+    got = beyond_elbow(rig, at_elbow, ends, 8.0, shoulder, other, reach, upper, 0.05)
+    np.testing.assert_allclose(got[0], hand, atol=0.01)
+    # a hand tip found at the hand stays: its blob's far end is the elbow
+    at_hand = consensus_point(rig, {n: rig.project(hand[None], [n])[0] for n in ends}, 8.0)
+    assert beyond_elbow(rig, at_hand, ends, 8.0, shoulder, other, reach, upper,
+                        0.05) is at_hand
+    # no skin blob (long sleeves): unchanged
+    bare = {n: np.zeros((0, 2)) for n in ends}
+    assert beyond_elbow(rig, at_elbow, bare, 8.0, shoulder, other, reach, upper,
+                        0.05) is at_elbow
+    # the far end sits at the other arm's elbow: that blob is the other forearm
+    other_elbow = other + upper * np.array([0.0, 0.0, -1.0])
+    point = other_elbow + np.array([0.35, 0.15, 0.1])
+    point = shoulder + upper * (point - shoulder) / np.linalg.norm(point - shoulder)
+    ends = _arm_ends(rig, [(point, other_elbow)])
+    at = consensus_point(rig, {n: rig.project(point[None], [n])[0] for n in ends}, 8.0)
+    assert beyond_elbow(rig, at, ends, 8.0, shoulder, other, reach, upper, 0.05) is at
