@@ -506,9 +506,11 @@ class Engine:
         ends = {n: rec.colour_hands for n, rec in hand_recs.items()}
         for k in range(2):
             if hands[k] is not None:
+                other = hands[1 - k][0][None] if hands[1 - k] is not None else np.zeros((0, 3))
                 hands[k] = fusion.beyond_elbow(rig, hands[k], ends, prm.max_stereo_error,
                                                shoulders[k], shoulders[1 - k], reaches[k],
-                                               body.upper_arm, prm.elbow_margin)
+                                               body.upper_arm, prm.elbow_margin,
+                                               avoid=(other, fold_arm))
         for k, hand in enumerate(HANDS):
             hands[k] = put(hand, hands[k], pair_confidence(hands[k]))
         for hand, r in zip(HANDS, hands, strict=True):

@@ -261,23 +261,26 @@ def refine_point(origins: np.ndarray, directions: np.ndarray) -> np.ndarray | No
 def beyond_elbow(
     rig: Rig, r, ends: dict[str, np.ndarray], threshold: float, shoulder: np.ndarray,
     other_shoulder: np.ndarray, reach, upper_arm: float, margin: float,
+    avoid: tuple[np.ndarray, float] | None = None,
 ):
     """A hand found where its elbow is, moved to the hand; else ``r`` unchanged.
 
     A bent arm's elbow sticks out of the silhouette while its hand is held against
     the body, so the views' contours offer the elbow as the hand tip. A forearm's skin
     blob runs from the elbow to the hand: when ``r``'s point lies within ``3 * margin``
-    of the upper arm's length from ``shoulder`` (3,), and the blobs that end there in
+    of the upper arm's length from ``shoulder`` (3,), and the blobs that end near it
+    (within ``2 * threshold`` px: the contour's elbow tip is the arm's outer edge) in
     two views or more have far ends that agree (within ``threshold`` px, within
-    ``reach`` of the shoulder), and ``r``'s point lies at the ``upper_arm`` length
-    from the shoulder by ``margin`` metres better than that far end does, the far
-    end is the hand -- unless the far end is as likely the other arm's elbow (within
-    ``2 * margin`` of the upper arm's length from ``other_shoulder``: then the blob is
-    the other forearm, ending at its hand).
+    ``reach`` of the shoulder, away from ``avoid``: the other hand), and ``r``'s point
+    lies at the ``upper_arm`` length from the shoulder by ``margin`` metres better
+    than that far end does, the far end is the hand -- unless the far end is as
+    likely the other arm's elbow (within ``2 * margin`` of the upper arm's length from
+    ``other_shoulder``: then the blob is the other forearm, ending at its hand).
 
     Args:
         r: a :func:`consensus_point` result for the hand.
         ends: camera -> (2K, 2) skin blob ends, as ``ViewRecord.colour_hands``.
+        avoid: as for :func:`consensus_point`.
     Returns:
         ``r`` or the far end's :func:`consensus_point` result.
     """
@@ -288,8 +291,8 @@ def beyond_elbow(
         return r  # not where an elbow can be
     names = list(ends)
     near = dict(zip(names, rig.project(r[0][None], names)[:, 0], strict=True))
-    y = consensus_point(rig, candidates.skin_far_ends(ends, near, threshold), threshold,
-                        None, reach=reach)
+    far = candidates.skin_far_ends(ends, near, 2 * threshold)
+    y = consensus_point(rig, far, threshold, None, reach=reach, avoid=avoid)
     if y is None or np.linalg.norm(y[0] - r[0]) < margin:
         return r
     if off(r[0], shoulder) + margin < off(y[0], shoulder) and \
