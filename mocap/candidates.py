@@ -55,10 +55,12 @@ def skin(records: Mapping[str, ViewRecord], names: Sequence[str]) -> dict[str, n
 
 
 def skin_far_ends(
-    ends: Mapping[str, np.ndarray], near: Mapping[str, np.ndarray], radius: float,
+    ends: Mapping[str, np.ndarray], near: Mapping[str, np.ndarray],
+    radius: float | Mapping[str, float],
 ) -> dict[str, np.ndarray]:
     """camera -> (K, 2) pixels: the far ends of the skin blobs that have one end within
-    ``radius`` px of ``near[camera]`` (2,) (where a point projects in that view), from
+    ``radius`` px (or ``radius[camera]``) of ``near[camera]`` (2,) (where a point
+    projects in that view), from
     each view's blob ends ``ends[camera]`` ((2K, 2), as ``ViewRecord.colour_hands``): a
     forearm's blob runs from the elbow to the hand, so from a point at one end these
     are the other; views with none are left out."""
@@ -67,7 +69,8 @@ def skin_far_ends(
         e = ends.get(n)
         if e is None or len(e) < 2:
             continue
-        close = np.flatnonzero(np.hypot(*(e - q).T) <= radius)
+        rad = radius[n] if isinstance(radius, Mapping) else radius
+        close = np.flatnonzero(np.hypot(*(e - q).T) <= rad)
         if len(close):
             out[n] = e[close ^ 1]
     return out

@@ -261,7 +261,7 @@ def refine_point(origins: np.ndarray, directions: np.ndarray) -> np.ndarray | No
 def beyond_elbow(
     rig: Rig, r, ends: dict[str, np.ndarray], threshold: float, shoulder: np.ndarray,
     other_shoulder: np.ndarray, reach, upper_arm: float, margin: float,
-    avoid: tuple[np.ndarray, float] | None = None,
+    avoid: tuple[np.ndarray, float] | None = None, blob_reach: float = 0.2,
 ):
     """A hand found where its elbow is, moved to the hand; else ``r`` unchanged.
 
@@ -269,7 +269,8 @@ def beyond_elbow(
     the body, so the views' contours offer the elbow as the hand tip. A forearm's skin
     blob runs from the elbow to the hand: when ``r``'s point lies within ``3 * margin``
     of the upper arm's length from ``shoulder`` (3,), and the blobs that end near it
-    (within ``2 * threshold`` px: the contour's elbow tip is the arm's outer edge) in
+    (within ``blob_reach`` metres, as seen in each view: the contour's elbow tip is the
+    arm's outer edge, and the sleeve ends short of it) in
     two views or more have far ends that agree (within ``threshold`` px, within
     ``reach`` of the shoulder, away from ``avoid``: the other hand), and ``r``'s point
     lies at the ``upper_arm`` length from the shoulder by ``margin`` metres better
@@ -291,7 +292,9 @@ def beyond_elbow(
         return r  # not where an elbow can be
     names = list(ends)
     near = dict(zip(names, rig.project(r[0][None], names)[:, 0], strict=True))
-    far = candidates.skin_far_ends(ends, near, 2 * threshold)
+    depth = {n: max(float(rig[n].to_camera(r[0][None])[0, 2]), 0.1) for n in names}
+    radius = {n: blob_reach * rig[n].K[0, 0] / depth[n] for n in names}
+    far = candidates.skin_far_ends(ends, near, radius)
     y = consensus_point(rig, far, threshold, None, reach=reach, avoid=avoid)
     if y is None or np.linalg.norm(y[0] - r[0]) < margin:
         return r
