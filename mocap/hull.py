@@ -184,24 +184,30 @@ class FloorBlob:
             axis, on the axis through the centroid (a toe tip is mid-shoe).
         length: metres between them.
         width: metres across the axis.
+        ankle: (2,) world x, y of the hull's cross-section just above the shoe, over
+            its outline (the leg rises from the heel end), or None where too little
+            of it is there.
     """
 
     axis: np.ndarray
     ends: np.ndarray
     length: float
     width: float
+    ankle: np.ndarray | None = None
 
 
 def floor_blob(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], near: np.ndarray,
     half: float = 0.2, cell: float = 0.01, zs: Sequence[float] = (0.03, 0.06),
-    min_cells: int = 30,
+    min_cells: int = 30, ankle_z: float = 0.13, min_ankle_cells: int = 5,
 ) -> FloorBlob | None:
-    """The hull's connected region near the floor that holds ``near`` (x, y); None when
+    """The hull's connected region near the floor that holds ``near`` (x, y) (its
+    slices at ``zs``), with the leg's cross-section over it at ``ankle_z``; None when
     it is too small or too round to have a direction."""
     n = int(np.ceil(2 * half / cell)) | 1
-    grid = SliceGrid((float(near[0]), float(near[1])), n, cell, tuple(zs))
-    cells = hull_slices(rig, names, masks, grid).any(axis=0).view(np.uint8)
+    grid = SliceGrid((float(near[0]), float(near[1])), n, cell, (*zs, ankle_z))
+    slices = hull_slices(rig, names, masks, grid)
+    cells = slices[:-1].any(axis=0).view(np.uint8)
     count, labels = cv2.connectedComponents(cells, connectivity=8)
     if count <= 1:
         return None
@@ -220,5 +226,8 @@ def floor_blob(
     along = (pts - mean) @ v[:, 1]
     across = (pts - mean) @ v[:, 0]
     ends = mean + np.outer([along.max(), along.min()], v[:, 1])  # on the centre line
+    ay, ax = np.nonzero(slices[-1] & (labels == lab))
+    ankle = (grid.to_world(np.stack([ax, ay], axis=1)).mean(axis=0)
+             if len(ax) >= min_ankle_cells else None)
     return FloorBlob(v[:, 1], ends, float(along.max() - along.min()),
-                     float(across.max() - across.min() + cell))
+                     float(across.max() - across.min() + cell), ankle)

@@ -20,6 +20,17 @@ KNEES = (2, 3)
 ELBOWS = (0, 1)
 
 
+def heel_end(blob: hull.FloorBlob, clear: float = 0.25) -> int | None:
+    """Which of the shoe's two ends (0 or 1) the leg rises from: the one the ankle
+    cross-section is nearer, by ``clear`` of the shoe's length; None when unclear."""
+    if blob.ankle is None:
+        return None
+    d = np.linalg.norm(blob.ends - blob.ankle, axis=1)
+    if abs(d[0] - d[1]) < clear * blob.length:
+        return None
+    return int(np.argmin(d))
+
+
 def toe_tips(
     rig: Rig, masks: Mapping[str, np.ndarray], feet: np.ndarray, facing: np.ndarray,
     views: Sequence[Sequence[str]], side_names: Sequence[str], floor_names: Sequence[str],
@@ -33,8 +44,9 @@ def toe_tips(
     front-most pixel near the point, triangulated; forward is ``facing`` for a raised
     foot. A foot on the floor (below 15 cm) is the hull's shoe-shaped region there
     (``floor_names``' silhouettes, the top camera's above all): the toe is the end of
-    its long axis towards ``facing`` -- or, for a shoe turned out across the facing,
-    the end away from the mid-hip ``hips`` (3,) -- and it gives the tip's x, y.
+    its long axis away from the one the leg rises from (:func:`heel_end`); where that
+    is unclear, the end towards ``facing`` -- or, for a shoe turned out across the
+    facing, the end away from the mid-hip ``hips`` (3,) -- and it gives the tip's x, y.
     """
     out = np.array(feet, dtype=np.float64)
     side = {n: masks[n] for n in side_names}
@@ -48,7 +60,10 @@ def toe_tips(
                                    [masks[n] for n in floor_names], p[:2])
             if blob is not None:
                 a, ends = blob.axis, blob.ends
-                if abs(a @ face2) >= 0.5 or hips is None:
+                heel = heel_end(blob)
+                if heel is not None:
+                    k = 1 - heel
+                elif abs(a @ face2) >= 0.5 or hips is None:
                     k = 0 if (ends[0] - ends[1]) @ face2 >= 0 else 1
                 else:
                     d = np.linalg.norm(ends - np.asarray(hips)[:2], axis=1)

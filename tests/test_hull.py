@@ -113,3 +113,29 @@ def test_floor_blob_is_the_shoe(rig, yaw):
     toe = (c + 0.13 * ax)[:2]
     assert min(np.linalg.norm(blob.ends - toe, axis=1)) < 0.03
     assert 0.22 < blob.length < 0.32
+
+
+@pytest.mark.parametrize("yaw", [0, 100, 230])
+def test_floor_blob_ankle_tells_the_heel_from_the_toe(rig, yaw):
+    """A shoe box with a shank column rising from its back end: the ankle section
+    lies over the heel end, and the toe is the other end, whatever the facing."""
+    from mocap.legs import heel_end
+
+    y = np.radians(yaw)
+    ax = np.array([np.cos(y), np.sin(y), 0.0])
+    side = np.array([-np.sin(y), np.cos(y), 0.0])
+    c = np.array([-0.2, 0.25, 0.0])
+    shoe = np.array([c + a * ax + b * side + [0, 0, z] for a in (-0.13, 0.13)
+                     for b in (-0.05, 0.05) for z in (0.0, 0.08)])
+    heel = c - 0.09 * ax
+    shank = np.array([heel + a * ax + b * side + [0, 0, z] for a in (-0.04, 0.04)
+                      for b in (-0.04, 0.04) for z in (0.08, 0.45)])
+    blob = hull.floor_blob(rig, rig.names, silhouettes(rig, [shoe, shank]), c[:2])
+    assert blob is not None and blob.ankle is not None
+    assert np.linalg.norm(blob.ankle - heel[:2]) < 0.04
+    k = heel_end(blob)
+    assert k is not None
+    assert np.linalg.norm(blob.ends[1 - k] - (c + 0.13 * ax)[:2]) < 0.03
+    # a shoe alone (no leg over it): no ankle, no say
+    alone = hull.floor_blob(rig, rig.names, silhouettes(rig, [shoe]), c[:2])
+    assert alone.ankle is None and heel_end(alone) is None
