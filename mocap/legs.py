@@ -106,7 +106,7 @@ def limb_joint(
     if method == "paper":
         j, ok = limbs.search_arc_paper(circle, p_prev, sils, fallback=ik)
         return j, 0.8 if ok else 0.3, ik
-    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils)
+    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils, anchor=ik)
     return j, 0.3 + 0.6 * score, ik
 
 

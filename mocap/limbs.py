@@ -198,10 +198,14 @@ def search_bone_lines(
     step: float = np.radians(7.5),
     samples: int = 6,
     smoothness: float = 0.15,
+    anchor: np.ndarray | None = None,
+    anchor_weight: float = 0.2,
 ) -> tuple[np.ndarray, float]:
     """The paper's future work: score each candidate over the whole circle by how much
     of its two bone lines (root-joint, joint-tip) lies inside the silhouettes, with a
-    small preference for staying near the previous joint.
+    small preference for staying near the previous joint and a smaller one for the
+    ``anchor`` (the analytic-IK joint: how elbows and knees usually bend), each losing
+    its weight per half turn away; of the best, the middle of the plateau.
 
     Returns:
         joint (3,) float64 metres world and its score in [0, 1] (share of bone samples
@@ -224,6 +228,9 @@ def search_bone_lines(
         a0 = circle.angle_of(previous)
         d = np.abs((angles - a0 + np.pi) % (2 * np.pi) - np.pi)
         total = score - smoothness * d / np.pi
+    if anchor is not None and anchor_weight > 0:
+        d = np.abs((angles - circle.angle_of(anchor) + np.pi) % (2 * np.pi) - np.pi)
+        total = total - anchor_weight * d / np.pi
     best = np.flatnonzero(total >= total.max() - 1e-9)
     # midpoint of the best plateau (circular): take the median angle of the best
     j = best[len(best) // 2]

@@ -238,3 +238,23 @@ def test_hand_found_at_its_elbow_moves_to_the_forearm_blob_far_end():
     ends = _arm_ends(rig, [(point, other_elbow)])
     at = consensus_point(rig, {n: rig.project(point[None], [n])[0] for n in ends}, 8.0)
     assert beyond_elbow(rig, at, ends, 8.0, shoulder, other, reach, upper, 0.05) is at
+
+
+def test_bone_line_search_breaks_ties_towards_previous_then_the_ik_bend():
+    """Silhouettes that cover everything (every candidate scores 1): the previous
+    joint decides, and the IK anchor, weighted more, outweighs it."""
+    from mocap.limbs import SilhouetteSet, search_bone_lines
+
+    rig = _pair_rig()
+    full = [np.full((c.size[1], c.size[0]), 255, np.uint8) for c in rig]
+    sils = SilhouetteSet(rig, rig.names, full)
+    root, tip = np.array([0.0, 0.0, 1.4]), np.array([0.35, 0.1, 1.05])
+    c = limb_circle(root, tip, 0.29, 0.44)
+    prev, anchor = c.points(np.array([2.0]))[0], c.points(np.array([-1.0]))[0]
+    tol = np.radians(7.5) * c.radius + 1e-9
+    j, score = search_bone_lines(c, root, tip, prev, sils, anchor_weight=0.0)
+    assert score == pytest.approx(1.0) and np.linalg.norm(j - prev) <= tol
+    j, _ = search_bone_lines(c, root, tip, prev, sils, anchor=anchor)
+    assert np.linalg.norm(j - anchor) <= tol
+    j, _ = search_bone_lines(c, root, tip, None, sils, anchor=anchor)
+    assert np.linalg.norm(j - anchor) <= tol
