@@ -488,20 +488,25 @@ class Engine:
         hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
                                            avoid, labels=labels, side=fusion.left_of(facing),
                                            weak=weak))
+        # a hand off the contour (in front of the body): its skin-coloured blob ends, in
+        # the views that agree. A forearm's blob ends at the elbow too, an upper arm
+        # from its shoulder: nothing that near either shoulder is a hand; nor where the
+        # other hand is. Both hands missing: the skin candidates assigned as a pair.
+        skin_pool = candidates.skin(hand_recs, HANDS)
+        skin_avoid = (avoid[0], np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)),
+                                      avoid[1][2:]])
+        if hands[0] is None and hands[1] is None:
+            hands = list(fusion.consensus_pair(rig, skin_pool, prm.max_stereo_error, priors,
+                                               reaches, skin_avoid,
+                                               side=fusion.left_of(facing), weak=weak))
         for k in range(2):
             if hands[k] is not None:
                 continue
-            # a hand off the contour (in front of the body): its skin-coloured blob ends,
-            # in the views that agree. A forearm's blob ends at the elbow too, an upper
-            # arm from its shoulder: nothing that near either shoulder is a hand; nor
-            # where the other hand is.
-            pts = avoid[0]
-            radii = np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)), avoid[1][2:]]
+            pts, radii = skin_avoid
             if hands[1 - k] is not None:
                 pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
-            r = fusion.consensus_point(rig, candidates.skin(hand_recs, HANDS),
-                                       prm.max_stereo_error, priors[k], reach=reaches[k],
-                                       avoid=(pts, radii))
+            r = fusion.consensus_point(rig, skin_pool, prm.max_stereo_error, priors[k],
+                                       reach=reaches[k], avoid=(pts, radii))
             hands[k] = r if fusion.believable(r, priors[k], *weak) else None
         ends = {n: rec.colour_hands for n, rec in hand_recs.items()}
         for k in range(2):
