@@ -252,6 +252,47 @@ class Engine:
 
     # --- per frame ----------------------------------------------------------------
 
+    def _hands_from_above(self, hands: list, top_rec: ViewRecord, from_above, reaches,
+                          fold_arm: float, priors) -> None:
+        """Hands the side cameras miss (held in front of the body, hidden against it)
+        from the top camera alone: the topmost body point down its ray through a hand
+        tip it sees (``from_above(pixel, z_top, z_bottom)``, the side views' silhouettes
+        in :func:`mocap.fusion.first_hull_point`), for a hand not found
+        otherwise. Two hands on one top-camera ray cannot both rest on that view and
+        a single side view (one of those side candidates is something else): such
+        results are dropped first. The top view's own left/right labels are not
+        trusted (the tips are near each other when this happens): each missing hand
+        takes the tip whose point is within its reach, away from the other hand,
+        nearest its prior. In ``hands``, in place."""
+        top = self.top
+        if hands[0] is not None and hands[1] is not None:
+            a, b = top.project(np.array([hands[0][0], hands[1][0]]))
+            if np.hypot(*(a - b)) < 2 * candidates.SAME_PX:
+                for k in range(2):
+                    if len(hands[k][2]) <= 2 and top.name in hands[k][2]:
+                        hands[k] = None
+        tips = [top_rec.features[h] for h in HANDS if h in top_rec.features]
+        if not tips or (hands[0] is not None and hands[1] is not None):
+            return
+        for k in range(2):
+            shoulder, reach = reaches[k][0], reaches[k][1]
+            if hands[k] is not None or not np.all(np.isfinite(shoulder)):
+                continue
+            best, best_d = None, np.inf
+            for tip in tips:
+                hit = from_above(tip, shoulder[2] + reach, 0.1)
+                if hit is None or not fusion.in_reach(hit[None], reaches[k])[0]:
+                    continue
+                other = hands[1 - k]
+                if other is not None and np.linalg.norm(hit - other[0]) < fold_arm:
+                    continue
+                p = priors[k]
+                d = np.linalg.norm(hit - p) if p is not None and np.all(np.isfinite(p)) else 0.0
+                if d < best_d:
+                    best, best_d = hit, d
+            if best is not None:
+                hands[k] = (best, 0.0, {top.name: 0})
+
     def _hints(self) -> dict[str, dict]:
         """The previous pose projected into every view (none before the first pose)."""
         if self.previous is None:
@@ -484,10 +525,20 @@ class Engine:
                  np.array([fold_arm, fold_arm, 0.15, 0.15]))
         priors = priors_of(HANDS)
         pools, labels = candidates.labelled(hand_recs, HANDS)
-        weak = (prm.min_hand_views, prm.pair_radius)
+        from_above = None
+        if top_rec is not None:
+            rows = [sils.names.index(n) for n in side_found]
+
+            def from_above(pixel, z_top, z_bottom):
+                return fusion.first_hull_point(self.top, pixel,
+                                               lambda p: sils.inside(p)[rows], z_top, z_bottom)
+
+        def believe(k, r, prior):
+            return fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius)
+
         hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
                                            avoid, labels=labels, side=fusion.left_of(facing),
-                                           weak=weak))
+                                           believe=believe))
         # a hand off the contour (in front of the body): its skin-coloured blob ends, in
         # the views that agree. A forearm's blob ends at the elbow too, an upper arm
         # from its shoulder: nothing that near either shoulder is a hand; nor where the
@@ -498,7 +549,7 @@ class Engine:
         if hands[0] is None and hands[1] is None:
             hands = list(fusion.consensus_pair(rig, skin_pool, prm.max_stereo_error, priors,
                                                reaches, skin_avoid,
-                                               side=fusion.left_of(facing), weak=weak))
+                                               side=fusion.left_of(facing), believe=believe))
         for k in range(2):
             if hands[k] is not None:
                 continue
@@ -507,7 +558,7 @@ class Engine:
                 pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
             r = fusion.consensus_point(rig, skin_pool, prm.max_stereo_error, priors[k],
                                        reach=reaches[k], avoid=(pts, radii))
-            hands[k] = r if fusion.believable(r, priors[k], *weak) else None
+            hands[k] = r if r is not None and believe(k, r, priors[k]) else None
         ends = {n: rec.colour_hands for n, rec in hand_recs.items()}
         for k in range(2):
             if hands[k] is not None:
@@ -516,6 +567,8 @@ class Engine:
                                                shoulders[k], shoulders[1 - k], reaches[k],
                                                body.upper_arm, prm.elbow_margin,
                                                avoid=(other, fold_arm))
+        if from_above is not None:
+            self._hands_from_above(hands, top_rec, from_above, reaches, fold_arm, priors)
         for k, hand in enumerate(HANDS):
             hands[k] = put(hand, hands[k], pair_confidence(hands[k]))
         for hand, r in zip(HANDS, hands, strict=True):

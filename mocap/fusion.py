@@ -304,6 +304,29 @@ def beyond_elbow(
     return r
 
 
+def first_hull_point(
+    camera: Camera, pixel: np.ndarray, inside, z_top: float, z_bottom: float,
+    step: float = 0.02, run: int = 2,
+) -> np.ndarray | None:
+    """The first point (3,) down ``camera``'s ray through ``pixel`` (2,) (a top camera:
+    the ray falls from ``z_top`` to ``z_bottom`` metres) that the other views'
+    silhouettes all hold, for ``run`` samples ``step`` metres apart in a row: what that
+    pixel shows, seen from above, is the topmost body there. ``inside``: (K, 3) points
+    -> (C, K) bool, as :meth:`mocap.limbs.SilhouetteSet.inside` for the other views.
+    None when the ray never enters."""
+    o, d = camera.ray(np.asarray(pixel, np.float64)[None])
+    o, d = o[0], d[0]
+    if not np.all(np.isfinite(d)) or d[2] > -1e-3:
+        return None
+    zs = np.arange(z_top, z_bottom, -step)
+    pts = o + ((zs - o[2]) / d[2])[:, None] * d
+    hit = inside(pts).all(axis=0)
+    ok = np.convolve(hit, np.ones(run), "valid") >= run
+    if not ok.any():
+        return None
+    return pts[int(np.argmax(ok))]
+
+
 def believable(r, prior: np.ndarray | None, min_views: int, radius: float) -> bool:
     """Whether a :func:`consensus_point` result (not None) stands: confirmed by at least
     ``min_views`` views, or within ``radius`` metres of the (3,) prior (where the
@@ -331,7 +354,7 @@ def consensus_pair(
     prior_weight: float = 0.45,
     prior_radius: float = 0.5,
     stale: tuple[bool, bool] = (False, False),
-    weak: tuple[int, float] | None = None,
+    believe=None,
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -348,17 +371,18 @@ def consensus_pair(
         stale: per landmark, whether its prior is out of date (it was not found last
             frame): then the prior is not used and costs the most it can, whatever the
             landmark takes.
-        weak: ``(min_views, radius)``: a landmark confirmed by fewer views is dropped
-            unless within ``radius`` metres of its prior (see :func:`believable`), before
-            assignments are compared: two views' rays nearly cross almost anywhere, so
-            such a pair must not outscore leaving the landmark unfound.
+        believe: ``(k, result, prior) -> bool``, whether landmark ``k``'s result stands
+            (e.g. :func:`believable`: enough views, or near its prior); one that does
+            not is dropped before assignments are compared: two views' rays nearly
+            cross almost anywhere, so such a pair must not outscore leaving the
+            landmark unfound.
         labels: camera -> (K,) int, 0 or 1 where the view labelled the candidate as the
             left or right landmark, -1 unlabelled: a confirming candidate whose label
             agrees adds ``label_bonus`` (labels count, but less than geometry).
         side: (3,) the subject's left: an assignment that puts the left landmark
             ``side_scale`` metres or more to the left of the right one gains
             ``side_bonus`` and the mirror one loses it, in proportion below that (in
-            the studio's motions the hands never cross over, the feet seldom: measured);
+            the studio's motions the hands seldom cross over, the feet seldom: measured);
             ``side_scale`` grows by ``side_slope`` per metre the two are apart front to
             back (a facing a few degrees off moves the gap of a fore-aft pair most).
     Returns:
@@ -374,7 +398,7 @@ def consensus_pair(
         prior = None if stale[k] else priors[k]
         r = consensus_point(rig, remaining, threshold, prior, reach=reaches[k], avoid=avoid,
                             rays=rays, z_range=z_range, bonus=bonus)
-        return r if weak is None or believable(r, prior, *weak) else None
+        return r if r is None or believe is None or believe(k, r, prior) else None
 
     def term(k, r, tags):
         """One landmark's share of an assignment's score."""

@@ -139,3 +139,27 @@ def test_floor_blob_ankle_tells_the_heel_from_the_toe(rig, yaw):
     # a shoe alone (no leg over it): no ankle, no say
     alone = hull.floor_blob(rig, rig.names, silhouettes(rig, [shoe]), c[:2])
     assert alone.ankle is None and heel_end(alone) is None
+
+
+def test_first_hull_point_is_the_top_of_what_the_top_camera_sees(rig):
+    """Two boxes stacked apart on one vertical (a raised hand over a low one): down
+    the top camera's ray through them, the first point the side views all hold is
+    the upper box's top."""
+    from mocap import limbs
+    from mocap.fusion import first_hull_point
+
+    def box(c, h):
+        return np.array([c + [a, b, z] for a in (-h, h) for b in (-h, h) for z in (-h, h)])
+
+    high, low = np.array([-0.4, 0.3, 1.3]), np.array([-0.4, 0.3, 0.8])
+    masks = silhouettes(rig, [box(high, 0.05), box(low, 0.05)])
+    side = [c.name for c in rig.by_role("side")]
+    sils = limbs.SilhouetteSet(rig, side, [masks[rig.names.index(n)] for n in side], step=1)
+    top = rig.by_role("top")[0]
+    px = top.project(high[None])[0]
+    got = first_hull_point(top, px, sils.inside, 2.2, 0.1, step=0.01)
+    assert got is not None and abs(got[2] - 1.35) < 0.03
+    assert np.linalg.norm(got[:2] - high[:2]) < 0.05
+    # a ray beside both boxes enters nothing
+    assert first_hull_point(top, top.project(np.array([[0.4, -0.5, 1.0]]))[0], sils.inside,
+                            2.2, 0.1) is None
