@@ -536,9 +536,10 @@ class Engine:
         def believe(k, r, prior):
             return fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius)
 
+        mid_sh = shoulders.mean(axis=0)
         hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
                                            avoid, labels=labels, side=fusion.left_of(facing),
-                                           believe=believe))
+                                           believe=believe, centre=mid_sh))
         # a hand off the contour (in front of the body): its skin-coloured blob ends, in
         # the views that agree. A forearm's blob ends at the elbow too, an upper arm
         # from its shoulder: nothing that near either shoulder is a hand; nor where the
@@ -549,7 +550,8 @@ class Engine:
         if hands[0] is None and hands[1] is None:
             hands = list(fusion.consensus_pair(rig, skin_pool, prm.max_stereo_error, priors,
                                                reaches, skin_avoid,
-                                               side=fusion.left_of(facing), believe=believe))
+                                               side=fusion.left_of(facing), believe=believe,
+                                               centre=mid_sh))
         for k in range(2):
             if hands[k] is not None:
                 continue

@@ -355,6 +355,7 @@ def consensus_pair(
     prior_radius: float = 0.5,
     stale: tuple[bool, bool] = (False, False),
     believe=None,
+    centre: np.ndarray | None = None,
 ):
     """Left and right of a pair (hands, feet) from the pooled candidates of both labels.
 
@@ -385,6 +386,9 @@ def consensus_pair(
             the studio's motions the hands seldom cross over, the feet seldom: measured);
             ``side_scale`` grows by ``side_slope`` per metre the two are apart front to
             back (a facing a few degrees off moves the gap of a fore-aft pair most).
+        centre: (3,) the body's midline point between the two (mid-shoulders for the
+            hands): with only one of them found, ``side`` scores it against this
+            instead (a hand found alone still belongs on its own side).
     Returns:
         (result_left, result_right), each as :func:`consensus_point` returns, or None.
     """
@@ -413,9 +417,15 @@ def consensus_pair(
         return t
 
     def side_term(results):
-        if side is None or results[0] is None or results[1] is None:
+        if side is None or (results[0] is None and results[1] is None):
             return 0.0
-        d = results[0][0] - results[1][0]
+        if results[0] is None or results[1] is None:
+            if centre is None or not np.all(np.isfinite(centre)):
+                return 0.0
+            k = 0 if results[0] is not None else 1
+            d = (results[k][0] - centre) * (1.0 if k == 0 else -1.0)
+        else:
+            d = results[0][0] - results[1][0]
         gap = float(np.asarray(side) @ d)
         # the facing's error moves the lateral gap in proportion to how far apart the
         # two are front to back: a fore-aft pair's order says less

@@ -258,3 +258,21 @@ def test_bone_line_search_breaks_ties_towards_previous_then_the_ik_bend():
     assert np.linalg.norm(j - anchor) <= tol
     j, _ = search_bone_lines(c, root, tip, None, sils, anchor=anchor)
     assert np.linalg.norm(j - anchor) <= tol
+
+
+def test_a_hand_found_alone_goes_to_its_own_side_of_the_body():
+    """One hand seen (the other hidden): a nearer prior of the wrong hand would take
+    it; the body's midline says whose it is."""
+    from mocap.fusion import consensus_pair
+
+    rig = _pair_rig()
+    side = np.array([0.0, 1.0, 0.0])  # facing +x: the subject's left is +y
+    hand = np.array([0.1, 0.35, 1.0])
+    pools = _observe(rig, [hand])
+    reach = ((np.array([0.0, 0.18, 1.4]), 0.8), (np.array([0.0, -0.18, 1.4]), 0.8))
+    priors = (np.array([0.1, 0.3, 0.5]), np.array([0.1, 0.2, 1.0]))
+    a, b = consensus_pair(rig, pools, 8.0, priors, reach, side=side)
+    assert a is None and np.linalg.norm(b[0] - hand) < 0.01  # the prior decided
+    a, b = consensus_pair(rig, pools, 8.0, priors, reach, side=side,
+                          centre=np.array([0.0, 0.0, 1.4]))
+    assert b is None and np.linalg.norm(a[0] - hand) < 0.01
