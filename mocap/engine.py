@@ -534,7 +534,15 @@ class Engine:
                                                lambda p: sils.inside(p)[rows], z_top, z_bottom)
 
         def believe(k, r, prior):
-            return fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius)
+            """Enough views or near the prior -- or the paper's own top + side pair (the
+            top camera and the selected side camera, for a hand the hand rule sends to
+            that pair: near the facing line)."""
+            if fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius):
+                return True
+            if facing_px is None or set(r[2]) != {self.top.name, choice.side}:
+                return False
+            tip = self.top.project(r[0][None])[0]
+            return fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit
 
         mid_sh = shoulders.mean(axis=0)
         hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
