@@ -177,14 +177,17 @@ def consensus_point(
     if len(ii) == 0:
         return None
     props = closest_point_midpoint(origins[ii], dirs[ii], origins[jj], dirs[jj])  # (P, 3)
-    err = np.full((len(names), len(props)), np.inf)
-    which = np.zeros((len(names), len(props)), dtype=int)
     projected = rig.project(props, names)  # (V, P, 2)
-    for v, obs in enumerate(cand):
-        e = np.linalg.norm(projected[v][None] - obs[:, None], axis=2)  # (K, P)
-        e = np.where(np.isfinite(e), e, np.inf)
-        which[v] = np.argmin(e, axis=0)
-        err[v] = e[which[v], np.arange(len(props))]
+    # every view's candidates padded to the longest list (padding never nearest)
+    kmax = max(len(c) for c in cand)
+    obs_all = np.full((len(names), kmax, 2), np.inf)
+    for v, c in enumerate(cand):
+        obs_all[v, : len(c)] = c
+    d = projected[:, None] - obs_all[:, :, None]  # (V, K, P, 2)
+    e = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+    e[~np.isfinite(e)] = np.inf
+    which = np.argmin(e, axis=1)  # (V, P)
+    err = np.take_along_axis(e, which[:, None], axis=1)[:, 0]
     inl = err < threshold
     count = inl.sum(axis=0)
     mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
