@@ -9,7 +9,7 @@
 2. the trunk and its facing (:mod:`mocap.trunk`, from the visual hull of
    :mod:`mocap.hull` or the paper's top view) place shoulders and hips;
 3. fusion (:mod:`mocap.fusion`) triangulates head, feet and hands from what each view
-   offers (:mod:`mocap.candidates`);
+   offers (:mod:`mocap.candidates`; the hands' steps in :mod:`mocap.hands`);
 4. the legs and arms are finished (:mod:`mocap.legs`: toe tips, elbows and knees on
    their circles, :mod:`mocap.limbs`), the legs in the analysis process when there is
    one (:mod:`mocap.workers`).
@@ -28,7 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap import candidates, fusion, hull, legs, limbs, trunk
+from mocap import hands as hands_mod
 from mocap.body import Body
+from mocap.hands import HANDS
 from mocap.metrics import LIMB_CHAINS
 from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
@@ -41,7 +43,6 @@ LIMB_METHODS = ("paper", "bones", "ik")
 
 
 TRUNK_METHODS = ("hull", "paper")
-HANDS = ("l_hand", "r_hand")
 FEET = ("l_foot", "r_foot")
 
 
@@ -252,47 +253,6 @@ class Engine:
 
     # --- per frame ----------------------------------------------------------------
 
-    def _hands_from_above(self, hands: list, top_rec: ViewRecord, from_above, reaches,
-                          fold_arm: float, priors) -> None:
-        """Hands the side cameras miss (held in front of the body, hidden against it)
-        from the top camera alone: the topmost body point down its ray through a hand
-        tip it sees (``from_above(pixel, z_top, z_bottom)``, the side views' silhouettes
-        in :func:`mocap.fusion.first_hull_point`), for a hand not found
-        otherwise. Two hands on one top-camera ray cannot both rest on that view and
-        a single side view (one of those side candidates is something else): such
-        results are dropped first. The top view's own left/right labels are not
-        trusted (the tips are near each other when this happens): each missing hand
-        takes the tip whose point is within its reach, away from the other hand,
-        nearest its prior. In ``hands``, in place."""
-        top = self.top
-        if hands[0] is not None and hands[1] is not None:
-            a, b = top.project(np.array([hands[0][0], hands[1][0]]))
-            if np.hypot(*(a - b)) < 2 * candidates.SAME_PX:
-                for k in range(2):
-                    if len(hands[k][2]) <= 2 and top.name in hands[k][2]:
-                        hands[k] = None
-        tips = [top_rec.features[h] for h in HANDS if h in top_rec.features]
-        if not tips or (hands[0] is not None and hands[1] is not None):
-            return
-        for k in range(2):
-            shoulder, reach = reaches[k][0], reaches[k][1]
-            if hands[k] is not None or not np.all(np.isfinite(shoulder)):
-                continue
-            best, best_d = None, np.inf
-            for tip in tips:
-                hit = from_above(tip, shoulder[2] + reach, 0.1)
-                if hit is None or not fusion.in_reach(hit[None], reaches[k])[0]:
-                    continue
-                other = hands[1 - k]
-                if other is not None and np.linalg.norm(hit - other[0]) < fold_arm:
-                    continue
-                p = priors[k]
-                d = np.linalg.norm(hit - p) if p is not None and np.all(np.isfinite(p)) else 0.0
-                if d < best_d:
-                    best, best_d = hit, d
-            if best is not None:
-                hands[k] = (best, 0.0, {top.name: 0})
-
     def _hints(self) -> dict[str, dict]:
         """The previous pose projected into every view (none before the first pose)."""
         if self.previous is None:
@@ -452,8 +412,7 @@ class Engine:
             for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():
                 pos[JI[n]], conf[JI[n]] = p, c_trunk
         reach_leg = 1.15 * (body.thigh + body.shank)
-        reach_arm = 1.15 * (body.upper_arm + body.forearm)
-        fold_arm = 0.8 * abs(body.forearm - body.upper_arm)
+        reach_arm, _ = hands_mod.arm_reach(body)
         # feet from the pooled foot candidates (a view's labels swap when the legs
         # cross in it), ordered left/right across the facing
         # a foot just found again has a stale prior: its continuity must not decide
@@ -512,75 +471,15 @@ class Engine:
                                         sils)
         t_legs = time.perf_counter() - t_legs
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
-        limit = (prm.hand_rule_width * fusion.shoulder_pixels(self.top, body, body.shoulder_z)
-                 if self.top is not None else 0.0)
-        facing_px = None
-        if top_rec is not None and np.all(np.isfinite(mid_hip)):
-            a = self.top.project(np.array([mid_hip, mid_hip + 0.3 * facing]))
-            facing_px = a[1] - a[0]
-        hand_recs = {n: records[n] for n in hand_views}
-        reaches = tuple((pos[JI[f"{s}_shoulder"]], reach_arm, fold_arm) for s in "lr")
+        facing_px, limit = hands_mod.rule_line(self.top, top_rec, body, mid_hip, facing,
+                                               prm.hand_rule_width)
         shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
-        avoid = (np.vstack([shoulders, pos[feet_idx]]),
-                 np.array([fold_arm, fold_arm, 0.15, 0.15]))
-        priors = priors_of(HANDS)
-        pools, labels = candidates.labelled(hand_recs, HANDS)
-        from_above = None
-        if top_rec is not None:
-            rows = [sils.names.index(n) for n in side_found]
-
-            def from_above(pixel, z_top, z_bottom):
-                return fusion.first_hull_point(self.top, pixel,
-                                               lambda p: sils.inside(p)[rows], z_top, z_bottom)
-
-        def believe(k, r, prior):
-            """Enough views or near the prior -- or the paper's own top + side pair (the
-            top camera and the selected side camera, for a hand the hand rule sends to
-            that pair: near the facing line)."""
-            if fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius):
-                return True
-            if facing_px is None or set(r[2]) != {self.top.name, choice.side}:
-                return False
-            tip = self.top.project(r[0][None])[0]
-            return fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit
-
-        mid_sh = shoulders.mean(axis=0)
-        hands = list(fusion.consensus_pair(rig, pools, prm.max_stereo_error, priors, reaches,
-                                           avoid, labels=labels, side=fusion.left_of(facing),
-                                           believe=believe, centre=mid_sh))
-        # a hand off the contour (in front of the body): its skin-coloured blob ends, in
-        # the views that agree. A forearm's blob ends at the elbow too, an upper arm
-        # from its shoulder: nothing that near either shoulder is a hand; nor where the
-        # other hand is. Both hands missing: the skin candidates assigned as a pair.
-        skin_pool = candidates.skin(hand_recs, HANDS)
-        skin_avoid = (avoid[0], np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)),
-                                      avoid[1][2:]])
-        if hands[0] is None and hands[1] is None:
-            hands = list(fusion.consensus_pair(rig, skin_pool, prm.max_stereo_error, priors,
-                                               reaches, skin_avoid,
-                                               side=fusion.left_of(facing), believe=believe,
-                                               centre=mid_sh))
-        for k in range(2):
-            if hands[k] is not None:
-                continue
-            pts, radii = skin_avoid
-            if hands[1 - k] is not None:
-                pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
-            r = fusion.consensus_point(rig, skin_pool, prm.max_stereo_error, priors[k],
-                                       reach=reaches[k], avoid=(pts, radii))
-            hands[k] = r if r is not None and believe(k, r, priors[k]) else None
-        ends = {n: rec.colour_hands for n, rec in hand_recs.items()}
-        for k in range(2):
-            if hands[k] is not None:
-                other = hands[1 - k][0][None] if hands[1 - k] is not None else np.zeros((0, 3))
-                hands[k] = fusion.beyond_elbow(rig, hands[k], ends, prm.max_stereo_error,
-                                               shoulders[k], shoulders[1 - k], reaches[k],
-                                               body.upper_arm, prm.elbow_margin,
-                                               avoid=(other, fold_arm))
-        if from_above is not None:
-            self._hands_from_above(hands, top_rec, from_above, reaches, fold_arm, priors)
-        for k, hand in enumerate(HANDS):
-            hands[k] = put(hand, hands[k], pair_confidence(hands[k]))
+        found_hands = hands_mod.find_hands(
+            rig, body, {n: records[n] for n in hand_views}, self.top, top_rec, side_found,
+            sils, shoulders, pos[feet_idx], priors_of(HANDS), facing, choice.side,
+            (facing_px, limit), prm)
+        hands = [put(hand, r, pair_confidence(r))
+                 for hand, r in zip(HANDS, found_hands, strict=True)]
         for hand, r in zip(HANDS, hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...
             tip = top_rec.features.get(hand) if top_rec is not None else None

@@ -1,0 +1,172 @@
+"""The hands: from what the views offer to a left and a right hand point, per frame.
+
+In order, each step only for what the one before left unfound:
+
+1. the views' labelled hand tips, pooled and assigned as a pair
+   (:func:`mocap.fusion.consensus_pair`: priors, left/right of the facing, a hand
+   found alone on its own side of the mid-shoulders);
+2. the ends of skin-coloured blobs (a hand in front of the body is off the contour),
+   as a pair when both hands are missing;
+3. a hand found where its elbow is moves to its forearm blob's far end
+   (:func:`mocap.fusion.beyond_elbow`);
+4. a hand only the top camera sees: the topmost body point down its ray
+   (:func:`mocap.fusion.first_hull_point`).
+
+A result is as :func:`mocap.fusion.consensus_point` returns: ``(point (3,), RMS px,
+{camera: candidate index})``, or None. Pure functions of the frame's records, the
+silhouettes and the previous pose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mocap import candidates, fusion, limbs
+from mocap.body import Body
+from mocap.rig import Camera, Rig
+from mocap.views import ViewRecord
+
+if TYPE_CHECKING:
+    from mocap.engine import EngineParams
+
+HANDS = ("l_hand", "r_hand")
+
+
+def arm_reach(body: Body) -> tuple[float, float]:
+    """(outer, inner) metres: how far from its shoulder a hand tip can be (the arm
+    straight, with a margin) and how near (folded)."""
+    return 1.15 * (body.upper_arm + body.forearm), 0.8 * abs(body.forearm - body.upper_arm)
+
+
+def rule_line(top: Camera | None, top_rec: ViewRecord | None, body: Body,
+              mid_hip: np.ndarray, facing: np.ndarray, width: float):
+    """The paper's hand rule in the top image: ``(facing_px, limit)``, the facing
+    direction as a 2D pixel vector (None without a top view or a trunk) and the
+    distance (px) from the facing line under which a hand goes to the top + side pair
+    (``width`` shoulder widths)."""
+    limit = width * fusion.shoulder_pixels(top, body, body.shoulder_z) if top is not None \
+        else 0.0
+    if top_rec is None or not np.all(np.isfinite(mid_hip)):
+        return None, limit
+    a = top.project(np.array([mid_hip, mid_hip + 0.3 * facing]))
+    return a[1] - a[0], limit
+
+
+def find_hands(
+    rig: Rig, body: Body, records: Mapping[str, ViewRecord], top: Camera | None,
+    top_rec: ViewRecord | None, side: Sequence[str], sils: limbs.SilhouetteSet,
+    shoulders: np.ndarray, feet: np.ndarray, priors, facing: np.ndarray,
+    selected_side: str | None, rule, prm: EngineParams,
+) -> list:
+    """Both hands' results (left, right) for one frame.
+
+    Args:
+        records: the views that may offer a hand (found side views and the top).
+        top, top_rec: the top camera and its record (None when it saw nothing).
+        side: the side cameras with a silhouette; ``sils`` every found view's.
+        shoulders, feet: (2, 3) this frame's (left, right) estimates, metres.
+        priors: per hand, (3,) where it should be now, or None.
+        selected_side: the side camera the view selection chose (the paper's pair).
+        rule: :func:`rule_line`'s ``(facing_px, limit)``.
+        prm: the engine's parameters (stereo threshold, view counts, radii).
+    """
+    reach_arm, fold_arm = arm_reach(body)
+    thr = prm.max_stereo_error
+    reaches = tuple((shoulders[k], reach_arm, fold_arm) for k in range(2))
+    avoid = (np.vstack([shoulders, feet]), np.array([fold_arm, fold_arm, 0.15, 0.15]))
+    facing_px, limit = rule
+    left = fusion.left_of(facing)
+    mid_sh = shoulders.mean(axis=0)
+
+    def believe(k, r, prior):
+        """Enough views or near the prior -- or the paper's own top + side pair (the
+        top camera and the selected side camera, for a hand the hand rule sends to
+        that pair: near the facing line)."""
+        if fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius):
+            return True
+        if facing_px is None or set(r[2]) != {top.name, selected_side}:
+            return False
+        tip = top.project(r[0][None])[0]
+        return fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit
+
+    pools, labels = candidates.labelled(records, HANDS)
+    hands = list(fusion.consensus_pair(rig, pools, thr, priors, reaches, avoid, labels=labels,
+                                       side=left, believe=believe, centre=mid_sh))
+    # a hand off the contour (in front of the body): its skin-coloured blob ends, in
+    # the views that agree. A forearm's blob ends at the elbow too, an upper arm from
+    # its shoulder: nothing that near either shoulder is a hand; nor where the other
+    # hand is. Both hands missing: the skin candidates assigned as a pair.
+    skin_pool = candidates.skin(records, HANDS)
+    skin_avoid = (avoid[0], np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)),
+                                  avoid[1][2:]])
+    if hands[0] is None and hands[1] is None:
+        hands = list(fusion.consensus_pair(rig, skin_pool, thr, priors, reaches, skin_avoid,
+                                           side=left, believe=believe, centre=mid_sh))
+    for k in range(2):
+        if hands[k] is not None:
+            continue
+        pts, radii = skin_avoid
+        if hands[1 - k] is not None:
+            pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
+        r = fusion.consensus_point(rig, skin_pool, thr, priors[k], reach=reaches[k],
+                                   avoid=(pts, radii))
+        hands[k] = r if r is not None and believe(k, r, priors[k]) else None
+    ends = {n: rec.colour_hands for n, rec in records.items()}
+    for k in range(2):
+        if hands[k] is not None:
+            other = hands[1 - k][0][None] if hands[1 - k] is not None else np.zeros((0, 3))
+            hands[k] = fusion.beyond_elbow(rig, hands[k], ends, thr, shoulders[k],
+                                           shoulders[1 - k], reaches[k], body.upper_arm,
+                                           prm.elbow_margin, avoid=(other, fold_arm))
+    if top_rec is not None:
+        rows = [sils.names.index(n) for n in side]
+
+        def from_above(pixel, z_top, z_bottom):
+            return fusion.first_hull_point(top, pixel, lambda p: sils.inside(p)[rows],
+                                           z_top, z_bottom)
+
+        hands_from_above(hands, top, top_rec, from_above, reaches, fold_arm, priors)
+    return hands
+
+
+def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, reaches,
+                     fold_arm: float, priors) -> None:
+    """Hands the side cameras miss (held in front of the body, hidden against it) from
+    the top camera alone: the topmost body point down its ray through a hand tip it
+    sees (``from_above(pixel, z_top, z_bottom)``, the side views' silhouettes in
+    :func:`mocap.fusion.first_hull_point`), for a hand not found otherwise. Two hands
+    on one top-camera ray cannot both rest on that view and a single side view (one of
+    those side candidates is something else): such results are dropped first. The top
+    view's own left/right labels are not trusted (the tips are near each other when
+    this happens): each missing hand takes the tip whose point is within its reach,
+    away from the other hand, nearest its prior. In ``hands``, in place."""
+    if hands[0] is not None and hands[1] is not None:
+        a, b = top.project(np.array([hands[0][0], hands[1][0]]))
+        if np.hypot(*(a - b)) < 2 * candidates.SAME_PX:
+            for k in range(2):
+                if len(hands[k][2]) <= 2 and top.name in hands[k][2]:
+                    hands[k] = None
+    tips = [top_rec.features[h] for h in HANDS if h in top_rec.features]
+    if not tips or (hands[0] is not None and hands[1] is not None):
+        return
+    for k in range(2):
+        shoulder, reach = reaches[k][0], reaches[k][1]
+        if hands[k] is not None or not np.all(np.isfinite(shoulder)):
+            continue
+        best, best_d = None, np.inf
+        for tip in tips:
+            hit = from_above(tip, shoulder[2] + reach, 0.1)
+            if hit is None or not fusion.in_reach(hit[None], reaches[k])[0]:
+                continue
+            other = hands[1 - k]
+            if other is not None and np.linalg.norm(hit - other[0]) < fold_arm:
+                continue
+            p = priors[k]
+            d = np.linalg.norm(hit - p) if p is not None and np.all(np.isfinite(p)) else 0.0
+            if d < best_d:
+                best, best_d = hit, d
+        if best is not None:
+            hands[k] = (best, 0.0, {top.name: 0})
