@@ -146,7 +146,8 @@ class Diagnostics:
         records: per-camera 2D results.
         front, side: the cameras chosen for stereo.
         facing_deg: facing direction, degrees from world +X towards +Y.
-        hand_mode: per hand, ``"front"``, ``"top+side"``, a fallback name or ``"none"``.
+        hand_mode: per hand, ``"front"``, ``"top+side"``, ``"top (hull)"`` (the top view
+            alone, down to the silhouettes' hull) or ``"none"``, with the paper's rule.
         not_visible: landmark names that could not be estimated this frame.
         lost: tracking lost (person absent or features inconsistent); the engine
             re-initialises from the initial-pose assumption.
@@ -488,8 +489,11 @@ class Engine:
                     fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit:
                 rule = "top+side"
             # ... and the consensus takes every view that agrees
-            diag.hand_mode[hand] = "none" if r is None else (
-                "top+side" if self.top.name in r[2] else "front") + f" (rule: {rule})"
+            mode = "none"
+            if r is not None:
+                mode = ("front" if self.top is None or self.top.name not in r[2] else
+                        "top (hull)" if len(r[2]) == 1 else "top+side") + f" (rule: {rule})"
+            diag.hand_mode[hand] = mode
         # tracking state
         seen = np.all(np.isfinite(head)) or trunk_fit is not None
         self.missed = 0 if seen else self.missed + 1
