@@ -113,7 +113,7 @@ class EngineParams:
     processes: int = 1
     round_below: float = 1.25
     min_hand_views: int = 3
-    pair_radius: float = 0.25
+    pair_radius: float = 0.15
     elbow_margin: float = 0.05
     trunk: str = "hull"
     trunk_radius: float = 1.35
