@@ -89,7 +89,9 @@ class EngineParams:
             offers its unlabelled contour maxima as foot candidates.
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
-            in a view; left/right across the facing a little).
+            in a view; left/right across the facing a little; continuity more than for
+            the hands: a foot 0.5 m from its prior loses a view's worth, where crossed
+            legs lend one foot's view to the other).
         toe_search_px, toe_max_move: each foot point is moved to the toe tip (the
             landmark; the contour's farthest point lies lower and further back:
             measured 30-40 mm): the shoe's front-most silhouette pixel within
@@ -125,7 +127,7 @@ class EngineParams:
     toe_max_move: float = 0.08
     head_radius: float = 0.3
     feet_pairing: dict = field(default_factory=lambda: {
-        "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1})
+        "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 
     def __post_init__(self) -> None:
         for name, allowed in (("trunk", TRUNK_METHODS), ("limb_method", LIMB_METHODS)):
