@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import candidates, fusion, hull, legs, limbs, trunk
+from mocap import candidates, consensus, fusion, hull, legs, limbs, trunk
 from mocap import hands as hands_mod
 from mocap.body import Body
 from mocap.hands import HANDS
@@ -87,7 +87,7 @@ class EngineParams:
             this share of their last step (constant velocity, damped).
         foot_search_below: height (m) under which a view that lost a foot's label
             offers its unlabelled contour maxima as foot candidates.
-        feet_pairing: keyword arguments of :func:`mocap.fusion.consensus_pair` for
+        feet_pairing: keyword arguments of :func:`mocap.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
             the hands: a foot 0.5 m from its prior loses a view's worth, where crossed
@@ -347,16 +347,16 @@ class Engine:
                 diag.views[name] = sorted(r[2])
             return r
 
-        def consensus(name, cams, c=1.0, reach=None, z_range=(-0.2, 2.6)):
+        def landmark(name, cams, c=1.0, reach=None, z_range=(-0.2, 2.6)):
             """One landmark from its labelled feature in every view; when the labels
             give nothing consistent, from all the views' Lv maxima (label-free)."""
             prior = prev[JI[name]] if prev is not None else None
             obs = {n: p[None] for n, p in observe(name, cams).items()}
-            r = fusion.consensus_point(rig, obs, prm.max_stereo_error, prior, reach=reach,
+            r = consensus.consensus_point(rig, obs, prm.max_stereo_error, prior, reach=reach,
                                        z_range=z_range)
             if name == "head" and (r is None or len(r[2]) < 3):
                 pool = {n: records[n].maxima for n in cams if len(records[n].maxima)}
-                r2 = fusion.consensus_point(rig, pool, prm.max_stereo_error, prior,
+                r2 = consensus.consensus_point(rig, pool, prm.max_stereo_error, prior,
                                             reach=reach, z_range=z_range)
                 if r2 is not None and (r is None or len(r2[2]) > len(r[2])):
                     r = r2
@@ -396,7 +396,7 @@ class Engine:
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
         choice = fusion.select_views(rig, mid_hip, facing, side_found)
         diag.front, diag.side = choice.front, choice.side
-        consensus("head", side_found, reach=trunk.head_reach(body, mid_hip, trunk_fit,
+        landmark("head", side_found, reach=trunk.head_reach(body, mid_hip, trunk_fit,
                                                              prm.head_radius),
                   z_range=(mid_hip[2] + 0.1, 2.6))
         if trunk_fit is not None and trunk_fit.top is not None and \
@@ -425,7 +425,7 @@ class Engine:
         rows = rig.project(low[None], side_found)[:, 0, 1]
         pools, labels = candidates.labelled({n: records[n] for n in side_found}, FEET,
                                             below=dict(zip(side_found, rows, strict=True)))
-        feet = fusion.consensus_pair(
+        feet = consensus.consensus_pair(
             rig, pools, prm.max_stereo_error, priors_of(FEET),
             tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"), labels=labels,
             side=fusion.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
@@ -441,7 +441,7 @@ class Engine:
             shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
             avoid = (np.vstack([shoulders, other]),
                      np.r_[np.full(2, reach_arm), np.full(len(other), 0.15)])
-            r = fusion.consensus_point(rig, pool, prm.max_stereo_error, None,
+            r = consensus.consensus_point(rig, pool, prm.max_stereo_error, None,
                                        reach=(pos[JI[foot[0] + "_hip"]], reach_leg),
                                        avoid=avoid, z_range=(-0.2, 2.4))
             if r is not None and len(r[2]) >= 3:

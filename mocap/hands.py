@@ -3,16 +3,16 @@
 In order, each step only for what the one before left unfound:
 
 1. the views' labelled hand tips, pooled and assigned as a pair
-   (:func:`mocap.fusion.consensus_pair`: priors, left/right of the facing, a hand
+   (:func:`mocap.consensus.consensus_pair`: priors, left/right of the facing, a hand
    found alone on its own side of the mid-shoulders);
 2. the ends of skin-coloured blobs (a hand in front of the body is off the contour),
    as a pair when both hands are missing;
 3. a hand found where its elbow is moves to its forearm blob's far end
-   (:func:`mocap.fusion.beyond_elbow`);
+   (:func:`beyond_elbow`);
 4. a hand only the top camera sees: the topmost body point down its ray
-   (:func:`mocap.fusion.first_hull_point`).
+   (:func:`first_hull_point`).
 
-A result is as :func:`mocap.fusion.consensus_point` returns: ``(point (3,), RMS px,
+A result is as :func:`mocap.consensus.consensus_point` returns: ``(point (3,), RMS px,
 {camera: candidate index})``, or None. Pure functions of the frame's records, the
 silhouettes and the previous pose.
 """
@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mocap import candidates, fusion, limbs
+from mocap import candidates, consensus, fusion, limbs
 from mocap.body import Body
 from mocap.rig import Camera, Rig
 from mocap.views import ViewRecord
@@ -85,7 +85,7 @@ def find_hands(
         """Enough views or near the prior -- or the paper's own top + side pair (the
         top camera and the selected side camera, for a hand the hand rule sends to
         that pair: near the facing line)."""
-        if fusion.believable(r, prior, prm.min_hand_views, prm.pair_radius):
+        if consensus.believable(r, prior, prm.min_hand_views, prm.pair_radius):
             return True
         if facing_px is None or set(r[2]) != {top.name, selected_side}:
             return False
@@ -93,7 +93,7 @@ def find_hands(
         return fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit
 
     pools, labels = candidates.labelled(records, HANDS)
-    hands = list(fusion.consensus_pair(rig, pools, thr, priors, reaches, avoid, labels=labels,
+    hands = list(consensus.consensus_pair(rig, pools, thr, priors, reaches, avoid, labels=labels,
                                        side=left, believe=believe, centre=mid_sh))
     # a hand off the contour (in front of the body): its skin-coloured blob ends, in
     # the views that agree. A forearm's blob ends at the elbow too, an upper arm from
@@ -103,7 +103,7 @@ def find_hands(
     skin_avoid = (avoid[0], np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)),
                                   avoid[1][2:]])
     if hands[0] is None and hands[1] is None:
-        hands = list(fusion.consensus_pair(rig, skin_pool, thr, priors, reaches, skin_avoid,
+        hands = list(consensus.consensus_pair(rig, skin_pool, thr, priors, reaches, skin_avoid,
                                            side=left, believe=believe, centre=mid_sh))
     for k in range(2):
         if hands[k] is not None:
@@ -111,25 +111,93 @@ def find_hands(
         pts, radii = skin_avoid
         if hands[1 - k] is not None:
             pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
-        r = fusion.consensus_point(rig, skin_pool, thr, priors[k], reach=reaches[k],
+        r = consensus.consensus_point(rig, skin_pool, thr, priors[k], reach=reaches[k],
                                    avoid=(pts, radii))
         hands[k] = r if r is not None and believe(k, r, priors[k]) else None
     ends = {n: rec.colour_hands for n, rec in records.items()}
     for k in range(2):
         if hands[k] is not None:
             other = hands[1 - k][0][None] if hands[1 - k] is not None else np.zeros((0, 3))
-            hands[k] = fusion.beyond_elbow(rig, hands[k], ends, thr, shoulders[k],
+            hands[k] = beyond_elbow(rig, hands[k], ends, thr, shoulders[k],
                                            shoulders[1 - k], reaches[k], body.upper_arm,
                                            prm.elbow_margin, avoid=(other, fold_arm))
     if top_rec is not None:
         rows = [sils.names.index(n) for n in side]
 
         def from_above(pixel, z_top, z_bottom):
-            return fusion.first_hull_point(top, pixel, lambda p: sils.inside(p)[rows],
+            return first_hull_point(top, pixel, lambda p: sils.inside(p)[rows],
                                            z_top, z_bottom)
 
         hands_from_above(hands, top, top_rec, from_above, reaches, fold_arm, priors)
     return hands
+
+
+def beyond_elbow(
+    rig: Rig, r, ends: dict[str, np.ndarray], threshold: float, shoulder: np.ndarray,
+    other_shoulder: np.ndarray, reach, upper_arm: float, margin: float,
+    avoid: tuple[np.ndarray, float] | None = None, blob_reach: float = 0.2,
+):
+    """A hand found where its elbow is, moved to the hand; else ``r`` unchanged.
+
+    A bent arm's elbow sticks out of the silhouette while its hand is held against
+    the body, so the views' contours offer the elbow as the hand tip. A forearm's skin
+    blob runs from the elbow to the hand: when ``r``'s point lies within ``3 * margin``
+    of the upper arm's length from ``shoulder`` (3,), and the blobs that end near it
+    (within ``blob_reach`` metres, as seen in each view: the contour's elbow tip is the
+    arm's outer edge, and the sleeve ends short of it) in
+    two views or more have far ends that agree (within ``threshold`` px, within
+    ``reach`` of the shoulder, away from ``avoid``: the other hand), and ``r``'s point
+    lies at the ``upper_arm`` length from the shoulder by ``margin`` metres better
+    than that far end does, the far end is the hand -- unless the far end is as
+    likely the other arm's elbow (within ``2 * margin`` of the upper arm's length from
+    ``other_shoulder``: then the blob is the other forearm, ending at its hand).
+
+    Args:
+        r: a :func:`consensus_point` result for the hand.
+        ends: camera -> (2K, 2) skin blob ends, as ``ViewRecord.colour_hands``.
+        avoid: as for :func:`consensus_point`.
+    Returns:
+        ``r`` or the far end's :func:`consensus_point` result.
+    """
+    def off(p, s):
+        return abs(float(np.linalg.norm(p - s)) - upper_arm)
+
+    if off(r[0], shoulder) > 3 * margin:
+        return r  # not where an elbow can be
+    names = list(ends)
+    near = dict(zip(names, rig.project(r[0][None], names)[:, 0], strict=True))
+    depth = {n: max(float(rig[n].to_camera(r[0][None])[0, 2]), 0.1) for n in names}
+    radius = {n: blob_reach * rig[n].K[0, 0] / depth[n] for n in names}
+    far = candidates.skin_far_ends(ends, near, radius)
+    y = consensus.consensus_point(rig, far, threshold, None, reach=reach, avoid=avoid)
+    if y is None or np.linalg.norm(y[0] - r[0]) < margin:
+        return r
+    if off(r[0], shoulder) + margin < off(y[0], shoulder) and \
+            off(y[0], other_shoulder) > 2 * margin:
+        return y
+    return r
+
+def first_hull_point(
+    camera: Camera, pixel: np.ndarray, inside, z_top: float, z_bottom: float,
+    step: float = 0.02, run: int = 2,
+) -> np.ndarray | None:
+    """The first point (3,) down ``camera``'s ray through ``pixel`` (2,) (a top camera:
+    the ray falls from ``z_top`` to ``z_bottom`` metres) that the other views'
+    silhouettes all hold, for ``run`` samples ``step`` metres apart in a row: what that
+    pixel shows, seen from above, is the topmost body there. ``inside``: (K, 3) points
+    -> (C, K) bool, as :meth:`mocap.limbs.SilhouetteSet.inside` for the other views.
+    None when the ray never enters."""
+    o, d = camera.ray(np.asarray(pixel, np.float64)[None])
+    o, d = o[0], d[0]
+    if not np.all(np.isfinite(d)) or d[2] > -1e-3:
+        return None
+    zs = np.arange(z_top, z_bottom, -step)
+    pts = o + ((zs - o[2]) / d[2])[:, None] * d
+    hit = inside(pts).all(axis=0)
+    ok = np.convolve(hit, np.ones(run), "valid") >= run
+    if not ok.any():
+        return None
+    return pts[int(np.argmax(ok))]
 
 
 def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, reaches,
@@ -137,7 +205,7 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
     """Hands the side cameras miss (held in front of the body, hidden against it) from
     the top camera alone: the topmost body point down its ray through a hand tip it
     sees (``from_above(pixel, z_top, z_bottom)``, the side views' silhouettes in
-    :func:`mocap.fusion.first_hull_point`), for a hand not found otherwise. Two hands
+    :func:`first_hull_point`), for a hand not found otherwise. Two hands
     on one top-camera ray cannot both rest on that view and a single side view (one of
     those side candidates is something else): such results are dropped first. The top
     view's own left/right labels are not trusted (the tips are near each other when
@@ -159,7 +227,7 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
         best, best_d = None, np.inf
         for tip in tips:
             hit = from_above(tip, shoulder[2] + reach, 0.1)
-            if hit is None or not fusion.in_reach(hit[None], reaches[k])[0]:
+            if hit is None or not consensus.in_reach(hit[None], reaches[k])[0]:
                 continue
             other = hands[1 - k]
             if other is not None and np.linalg.norm(hit - other[0]) < fold_arm:

@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from mocap import fusion, hull, limbs
+from mocap import hull, limbs
 from mocap.body import Body
 from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import J as JI
@@ -18,6 +18,53 @@ from mocap.rig import Rig
 KNEES = (2, 3)
 """Rows of :data:`mocap.metrics.LIMB_CHAINS` that are legs."""
 ELBOWS = (0, 1)
+
+
+def extreme_pixel(mask: np.ndarray, near: np.ndarray, direction: np.ndarray,
+                  radius: float) -> np.ndarray | None:
+    """The silhouette pixel within ``radius`` px of ``near`` (2,) farthest along the
+    2D ``direction`` (2,) (a toe tip: the shoe's front-most point, where the contour's
+    farthest point from the centroid lies lower and further back), or None."""
+    h, w = mask.shape
+    x0, y0 = int(max(0, near[0] - radius)), int(max(0, near[1] - radius))
+    x1, y1 = int(min(w, near[0] + radius + 1)), int(min(h, near[1] + radius + 1))
+    if x1 <= x0 or y1 <= y0:
+        return None
+    ys, xs = np.nonzero(mask[y0:y1, x0:x1])
+    if len(xs) == 0:
+        return None
+    pts = np.stack([xs + x0, ys + y0], axis=1).astype(np.float64)
+    d = pts - near
+    inside = np.einsum("ij,ij->i", d, d) <= radius * radius
+    if not inside.any():
+        return None
+    along = np.where(inside, d @ direction, -np.inf)
+    return pts[int(np.argmax(along))]
+
+def toe_tip(rig: Rig, masks: dict[str, np.ndarray], point: np.ndarray, forward: np.ndarray,
+            cams, radius: float = 10.0, min_px: float = 8.0) -> np.ndarray | None:
+    """A foot point (3,) moved to the toe tip: in each of ``cams`` whose image shows the
+    ``forward`` (3,) direction at least ``min_px`` long per 10 cm, the silhouette's most
+    forward pixel near the point's projection; triangulated again (None: fewer than two
+    such views)."""
+    names = [n for n in cams if n in masks and masks[n] is not None]
+    if len(names) < 2:
+        return None
+    ends = rig.project(np.stack([point, point + 0.1 * forward]), names)  # (V, 2, 2)
+    px = np.full((len(rig), 1, 2), np.nan)
+    index = {c.name: i for i, c in enumerate(rig)}
+    for v, n in enumerate(names):
+        d = ends[v, 1] - ends[v, 0]
+        length = float(np.linalg.norm(d))
+        if not np.isfinite(length) or length < min_px:
+            continue
+        q = extreme_pixel(masks[n], ends[v, 0], d / length, radius)
+        if q is not None:
+            px[index[n], 0] = q
+    if np.isfinite(px[:, 0, 0]).sum() < 2:
+        return None
+    p, _ = rig.triangulate(px)
+    return p[0] if np.all(np.isfinite(p[0])) else None
 
 
 def heel_end(blob: hull.FloorBlob, clear: float = 0.25) -> int | None:
@@ -75,7 +122,7 @@ def toe_tips(
                     # one shoe seen from above, not both feet together nor a foot
                     # under a body bent over it
                     toe_xy = ends[k]
-        q = fusion.toe_tip(rig, side, p, forward, views[i], radius=search_px)
+        q = toe_tip(rig, side, p, forward, views[i], radius=search_px)
         if q is not None and np.linalg.norm(q - p) < max_move:
             out[i] = q
         if toe_xy is not None and np.linalg.norm(toe_xy - out[i, :2]) < 3.5 * max_move:

@@ -49,7 +49,7 @@ def top_facing(top: Camera, rec: ViewRecord, body: Body, current: np.ndarray,
 
 
 def head_reach(body: Body, mid_hip: np.ndarray, fit: Trunk | None, radius: float) -> tuple:
-    """Where the head top may be, as :func:`mocap.fusion.consensus_point`'s ``reach``:
+    """Where the head top may be, as :func:`mocap.consensus.consensus_point`'s ``reach``:
     within ``radius`` of the hull trunk's axis end (a trunk and a head above the
     torso), or without a hull a trunk and a head from the pelvis (a raised hand is not
     that far)."""

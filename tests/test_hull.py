@@ -146,7 +146,7 @@ def test_first_hull_point_is_the_top_of_what_the_top_camera_sees(rig):
     the top camera's ray through them, the first point the side views all hold is
     the upper box's top."""
     from mocap import limbs
-    from mocap.fusion import first_hull_point
+    from mocap.hands import first_hull_point
 
     def box(c, h):
         return np.array([c + [a, b, z] for a in (-h, h) for b in (-h, h) for z in (-h, h)])

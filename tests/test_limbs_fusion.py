@@ -67,7 +67,7 @@ def test_view_selection_for_known_facings(facing_deg, front, side):
 
 def test_refine_point_is_where_the_rays_meet():
     rng = np.random.default_rng(3)
-    from mocap.fusion import refine_point
+    from mocap.consensus import refine_point
 
     target = np.array([0.2, -0.1, 1.1])
     origins = rng.normal(size=(4, 3)) * 3.0
@@ -82,7 +82,7 @@ def test_extreme_pixel_is_the_front_of_a_shoe():
     """A shoe-like blob: the pixel farthest along 'forward' near the given point."""
     import cv2
 
-    from mocap.fusion import extreme_pixel
+    from mocap.legs import extreme_pixel
 
     m = np.zeros((100, 160), np.uint8)
     cv2.ellipse(m, (80, 50), (30, 10), 0, 0, 360, 255, -1)
@@ -105,7 +105,7 @@ def _observe(rig, points):
 
 
 def test_pair_follows_priors_then_left_right_once_a_prior_is_stale():
-    from mocap.fusion import consensus_pair
+    from mocap.consensus import consensus_pair
 
     rig = _pair_rig()
     left_foot, right_foot = np.array([0.1, 0.15, 0.05]), np.array([0.1, -0.15, 0.05])
@@ -185,7 +185,7 @@ def test_skin_far_ends_pair_each_blob_end_with_the_other():
 
 
 def test_believable_needs_views_or_the_prior():
-    from mocap.fusion import believable
+    from mocap.consensus import believable
 
     r2 = (np.array([0.0, 0.0, 1.0]), 1.0, {"h0": 0, "h1": 0})
     r3 = (np.array([0.0, 0.0, 1.0]), 1.0, {"h0": 0, "h1": 0, "h2": 0})
@@ -211,7 +211,8 @@ def _arm_ends(rig, pairs):
 def test_hand_found_at_its_elbow_moves_to_the_forearm_blob_far_end():
     """A chambered fist: the elbow sticks out backwards (the contour's tip), the
     hand is at the hip; the forearm's skin blob runs from one to the other."""
-    from mocap.fusion import beyond_elbow, consensus_point
+    from mocap.consensus import consensus_point
+    from mocap.hands import beyond_elbow
 
     rig = _pair_rig()
     upper = 0.29
@@ -263,7 +264,7 @@ def test_bone_line_search_breaks_ties_towards_previous_then_the_ik_bend():
 def test_a_hand_found_alone_goes_to_its_own_side_of_the_body():
     """One hand seen (the other hidden): a nearer prior of the wrong hand would take
     it; the body's midline says whose it is."""
-    from mocap.fusion import consensus_pair
+    from mocap.consensus import consensus_pair
 
     rig = _pair_rig()
     side = np.array([0.0, 1.0, 0.0])  # facing +x: the subject's left is +y
