@@ -161,6 +161,12 @@ def refine_point(origins: np.ndarray, directions: np.ndarray) -> np.ndarray | No
     return point
 
 
+def pair_confidence(r) -> float:
+    """A result's weight as the engine reports it: two views always roughly agree
+    (their rays nearly cross), so a two-view result counts half."""
+    return 1.0 if r is None or len(r[2]) > 2 else 0.5
+
+
 def believable(r, prior: np.ndarray | None, min_views: int, radius: float) -> bool:
     """Whether a :func:`consensus_point` result (not None) stands: confirmed by at least
     ``min_views`` views, or within ``radius`` metres of the (3,) prior (where the

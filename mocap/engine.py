@@ -7,14 +7,17 @@
    features; the top camera also the arm-free region and its principal axis), guided
    by hints: the previous pose projected into that view;
 2. the trunk and its facing (:mod:`mocap.trunk`, from the visual hull of
-   :mod:`mocap.hull` or the paper's top view) place shoulders and hips;
-3. fusion (:mod:`mocap.fusion`) triangulates head, feet and hands from what each view
-   offers (:mod:`mocap.candidates`; the hands' steps in :mod:`mocap.hands`);
+   :mod:`mocap.hull` or the paper's top view) place shoulders, hips and the head;
+3. the views' candidates (:mod:`mocap.candidates`) are triangulated by consensus
+   (:mod:`mocap.consensus`) in the views the paper's geometry selects
+   (:mod:`mocap.fusion`): the feet (:func:`mocap.legs.find_feet`) and the hands
+   (:mod:`mocap.hands`);
 4. the legs and arms are finished (:mod:`mocap.legs`: toe tips, elbows and knees on
    their circles, :mod:`mocap.limbs`), the legs in the analysis process when there is
    one (:mod:`mocap.workers`).
 
-The engine sees only images, the rig and the body file. State across frames: the
+Settings are :class:`mocap.params.EngineParams`. The engine sees only images, the rig
+and the body file. State across frames: the
 analyzers' previous contour positions, the previous pose and its velocity, the facing
 direction and which feet were lost.
 """
@@ -27,117 +30,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import candidates, consensus, fusion, hull, legs, limbs, trunk
+from mocap import consensus, fusion, hull, legs, limbs, trunk
 from mocap import hands as hands_mod
 from mocap.body import Body
 from mocap.hands import HANDS
+from mocap.legs import FEET
 from mocap.metrics import LIMB_CHAINS
+from mocap.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
 from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
 from mocap.rig import Rig
 from mocap.silhouette import Background, SilhouetteParams
 from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewAnalyzer, ViewRecord
 from mocap.workers import ViewWorker
-
-LIMB_METHODS = ("paper", "bones", "ik")
-
-
-TRUNK_METHODS = ("hull", "paper")
-FEET = ("l_foot", "r_foot")
-
-
-@dataclass(frozen=True)
-class EngineParams:
-    """Engine settings; defaults are the ones measured by ``kickcap eval``.
-
-    Attributes:
-        limb_method: ``"paper"`` (arc inside every silhouette, midpoint), ``"bones"``
-            (bone lines scored against the silhouettes, the paper's future work) or
-            ``"ik"`` (analytic IK, the baseline). ``"bones"`` is the default: on studio
-            takes of kick, walk, punch and dance_a (``kickcap eval``) its elbows and
-            knees came out nearer the truth than the paper's arc midpoint.
-        hand_rule_width: the hand rule's threshold, in shoulder widths.
-        max_stereo_error: reprojection error (px) above which a stereo pair is
-            not trusted.
-        lost_after: frames without a head estimate before tracking is declared lost.
-        threads: threads for the per-camera analysis (1: all in the calling thread;
-            measured: no faster, the interpreter lock binds the analysis).
-        processes: 2 analyses every other side camera in a child process
-            (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
-            close the engine (or use ``with``) to stop it.
-        round_below: top-view elongation under which the body's direction is not
-            updated (fully trusted from ``round_below + 0.4``).
-        elbow_margin: a hand found where a forearm's skin blob ends is moved to the
-            blob's far end when it sits this much (m) nearer the upper arm's length
-            from the shoulder than that end does (it is the elbow).
-        min_hand_views: a hand seen by fewer views is believed only within
-            ``pair_radius`` metres of its previous position (else: not visible).
-        trunk: ``"hull"`` (the trunk and its facing from the visual hull around the
-            last torso, :func:`mocap.hull.find_trunk`: beyond the paper) or
-            ``"paper"`` (the silhouette centroids, the top view's principal axis and
-            its arm-free core). ``"hull"`` is the default: measured by ``kickcap
-            eval``, it places the trunk several times nearer the truth.
-        trunk_radius: the hull sphere's radius, in units of ``shoulder_height`` (half
-            the trunk's length).
-        flat_below: trunk flatness under which the hull's shoulder line does not
-            update the facing (fully trusted from ``flat_below + 0.3``).
-        head_radius: metres from the hull trunk's axis end (a trunk and a head above
-            the torso) within which the head top must lie.
-        velocity_damping: the priors of the next frame are the positions moved by
-            this share of their last step (constant velocity, damped).
-        foot_search_below: height (m) under which a view that lost a foot's label
-            offers its unlabelled contour maxima as foot candidates.
-        feet_pairing: keyword arguments of :func:`mocap.consensus.consensus_pair` for
-            the feet (the views' 2D labels count for nothing: they swap as legs cross
-            in a view; left/right across the facing a little; continuity more than for
-            the hands: a foot 0.5 m from its prior loses a view's worth, where crossed
-            legs lend one foot's view to the other).
-        toe_search_px, toe_max_move: each foot point is moved to the toe tip (the
-            landmark; the contour's farthest point lies lower and further back:
-            measured 30-40 mm): the shoe's front-most silhouette pixel within
-            ``toe_search_px``, moving at most ``toe_max_move`` m, and on the floor the
-            front end of the shoe in the hull (:func:`mocap.legs.toe_tips`).
-        skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
-            shoulder is the elbow end of a forearm, not a hand.
-
-    With the hull trunk, the upper trunk (mid-shoulder) lies along the mean of the
-    hull's axis and the direction to the head (a spine that bends). A foot not found
-    from the foot labels is looked for among the other contour maxima farther than an
-    arm's reach from both shoulders (a foot kicked up fast, which the 2D tracking
-    loses), seen by three views or more.
-    """
-
-    limb_method: str = "bones"
-    hand_rule_width: float = 1.0
-    max_stereo_error: float = 12.0
-    lost_after: int = 3
-    threads: int = 2
-    processes: int = 1
-    round_below: float = 1.25
-    min_hand_views: int = 3
-    pair_radius: float = 0.15
-    elbow_margin: float = 0.05
-    trunk: str = "hull"
-    trunk_radius: float = 1.35
-    flat_below: float = 1.1
-    velocity_damping: float = 0.7
-    foot_search_below: float = 0.35
-    skin_shoulder_gap: float = 0.38
-    toe_search_px: float = 10.0
-    toe_max_move: float = 0.08
-    head_radius: float = 0.3
-    feet_pairing: dict = field(default_factory=lambda: {
-        "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
-
-    def __post_init__(self) -> None:
-        for name, allowed in (("trunk", TRUNK_METHODS), ("limb_method", LIMB_METHODS)):
-            value = getattr(self, name)
-            if value not in allowed:
-                raise ValueError(f"EngineParams: field '{name}': expected one of "
-                                 f"{allowed}, got {value!r}")
-        if self.processes not in (1, 2):
-            raise ValueError(f"EngineParams: field 'processes': expected 1 or 2, "
-                             f"got {self.processes!r}")
 
 
 @dataclass
@@ -336,34 +241,12 @@ class Engine:
         if top_rec is not None and not top_rec.found:
             top_rec = None
 
-        def observe(feature, cams):
-            return {n: records[n].features[feature] for n in cams
-                    if feature in records[n].features}
-
         def put(name, r, c=1.0):
             if r is not None:
                 pos[JI[name]] = r[0]
                 conf[JI[name]] = c * min(1.0, 0.4 + 0.2 * len(r[2])) / (1.0 + r[1] / 4.0)
                 diag.views[name] = sorted(r[2])
             return r
-
-        def landmark(name, cams, c=1.0, reach=None, z_range=(-0.2, 2.6)):
-            """One landmark from its labelled feature in every view; when the labels
-            give nothing consistent, from all the views' Lv maxima (label-free)."""
-            prior = prev[JI[name]] if prev is not None else None
-            obs = {n: p[None] for n, p in observe(name, cams).items()}
-            r = consensus.consensus_point(rig, obs, prm.max_stereo_error, prior, reach=reach,
-                                       z_range=z_range)
-            if name == "head" and (r is None or len(r[2]) < 3):
-                pool = {n: records[n].maxima for n in cams if len(records[n].maxima)}
-                r2 = consensus.consensus_point(rig, pool, prm.max_stereo_error, prior,
-                                            reach=reach, z_range=z_range)
-                if r2 is not None and (r is None or len(r2[2]) > len(r[2])):
-                    r = r2
-            return put(name, r, c)
-
-        def pair_confidence(r):
-            return 1.0 if r is None or len(r[2]) > 2 else 0.5  # two views agree easily
 
         def priors_of(names):
             return tuple(prev[JI[f]] + self.velocity[JI[f]] if prev is not None else None
@@ -396,9 +279,10 @@ class Engine:
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
         choice = fusion.select_views(rig, mid_hip, facing, side_found)
         diag.front, diag.side = choice.front, choice.side
-        landmark("head", side_found, reach=trunk.head_reach(body, mid_hip, trunk_fit,
-                                                             prm.head_radius),
-                  z_range=(mid_hip[2] + 0.1, 2.6))
+        put("head", trunk.find_head(
+            rig, records, side_found, prev[JI["head"]] if prev is not None else None,
+            prm.max_stereo_error, trunk.head_reach(body, mid_hip, trunk_fit, prm.head_radius),
+            (mid_hip[2] + 0.1, 2.6)))
         if trunk_fit is not None and trunk_fit.top is not None and \
                 len(diag.views.get("head", ())) < 2:
             # no contour maximum at the head (arms raised around it): the hull's top
@@ -414,38 +298,13 @@ class Engine:
                 0.8 if np.all(np.isfinite(head)) else 0.5)
             for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():
                 pos[JI[n]], conf[JI[n]] = p, c_trunk
-        reach_leg = 1.15 * (body.thigh + body.shank)
-        reach_arm, _ = hands_mod.arm_reach(body)
-        # feet from the pooled foot candidates (a view's labels swap when the legs
-        # cross in it), ordered left/right across the facing
-        # a foot just found again has a stale prior: its continuity must not decide
-        # which foot is which (the other foot's still counts)
-        pairing = dict(prm.feet_pairing, stale=self.feet_lost)
-        low = np.array([mid_hip[0], mid_hip[1], prm.foot_search_below])
-        rows = rig.project(low[None], side_found)[:, 0, 1]
-        pools, labels = candidates.labelled({n: records[n] for n in side_found}, FEET,
-                                            below=dict(zip(side_found, rows, strict=True)))
-        feet = consensus.consensus_pair(
-            rig, pools, prm.max_stereo_error, priors_of(FEET),
-            tuple((pos[JI[f"{s}_hip"]], reach_leg) for s in "lr"), labels=labels,
-            side=fusion.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2), **pairing)
-        feet = [put(f, r, pair_confidence(r)) for f, r in zip(FEET, feet, strict=True)]
-        for k, foot in enumerate(("l_foot", "r_foot")):
-            if feet[k] is not None:
-                continue
-            # a foot kicked up fast leaves its 2D track: the views' other contour
-            # maxima, beyond an arm's reach of both shoulders (no hand), confirmed by
-            # three views or more
-            pool = candidates.untracked_maxima({n: records[n] for n in side_found})
-            other = feet[1 - k][0][None] if feet[1 - k] is not None else np.zeros((0, 3))
-            shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
-            avoid = (np.vstack([shoulders, other]),
-                     np.r_[np.full(2, reach_arm), np.full(len(other), 0.15)])
-            r = consensus.consensus_point(rig, pool, prm.max_stereo_error, None,
-                                       reach=(pos[JI[foot[0] + "_hip"]], reach_leg),
-                                       avoid=avoid, z_range=(-0.2, 2.4))
-            if r is not None and len(r[2]) >= 3:
-                feet[k] = put(foot, r, 0.6)
+        # feet from the pooled foot candidates, ordered left/right across the facing;
+        # a foot just found again has a stale prior
+        feet = legs.find_feet(rig, body, records, side_found,
+                              pos[[JI["l_hip"], JI["r_hip"]]],
+                              pos[[JI["l_shoulder"], JI["r_shoulder"]]], mid_hip, facing,
+                              priors_of(FEET), self.feet_lost, prm)
+        feet = [put(f, r, c) for f, (r, c) in zip(FEET, feet, strict=True)]
         self.feet_lost = tuple(r is None for r in feet)
         # the legs are finished (knees on their circles, toe tips) while the hands are
         # found: in the analysis process when there is one. The knees are searched
@@ -481,7 +340,7 @@ class Engine:
             rig, body, {n: records[n] for n in hand_views}, self.top, top_rec, side_found,
             sils, shoulders, pos[feet_idx], priors_of(HANDS), facing, choice.side,
             (facing_px, limit), prm)
-        hands = [put(hand, r, pair_confidence(r))
+        hands = [put(hand, r, consensus.pair_confidence(r))
                  for hand, r in zip(HANDS, found_hands, strict=True)]
         for hand, r in zip(HANDS, hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...

@@ -30,7 +30,7 @@ from mocap.rig import Camera, Rig
 from mocap.views import ViewRecord
 
 if TYPE_CHECKING:
-    from mocap.engine import EngineParams
+    from mocap.params import EngineParams
 
 HANDS = ("l_hand", "r_hand")
 

@@ -1,20 +1,28 @@
-"""The engine's last steps as pure functions: toe tips, and elbows and knees on their
-circles (eqs. 4-5). Pure so that the legs can be finished in the analysis process
-(:mod:`mocap.workers`) while the engine finds the hands: the same calls either way.
+"""The legs as pure functions: the feet from the views' candidates, toe tips, and
+elbows and knees on their circles (eqs. 4-5). Pure so that the legs can be finished
+in the analysis process (:mod:`mocap.workers`) while the engine finds the hands: the
+same calls either way.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mocap import hull, limbs
+from mocap import candidates, consensus, fusion, hull, limbs
 from mocap.body import Body
+from mocap.hands import arm_reach
 from mocap.metrics import LIMB_CHAINS, ik_pole
 from mocap.pose import J as JI
 from mocap.rig import Rig
+from mocap.views import ViewRecord
 
+if TYPE_CHECKING:
+    from mocap.params import EngineParams
+
+FEET = ("l_foot", "r_foot")
 KNEES = (2, 3)
 """Rows of :data:`mocap.metrics.LIMB_CHAINS` that are legs."""
 ELBOWS = (0, 1)
@@ -65,6 +73,50 @@ def toe_tip(rig: Rig, masks: dict[str, np.ndarray], point: np.ndarray, forward: 
         return None
     p, _ = rig.triangulate(px)
     return p[0] if np.all(np.isfinite(p[0])) else None
+
+
+def find_feet(
+    rig: Rig, body: Body, records: Mapping[str, ViewRecord], side: Sequence[str],
+    hips: np.ndarray, shoulders: np.ndarray, mid_hip: np.ndarray, facing: np.ndarray,
+    priors, stale: tuple[bool, bool], prm: EngineParams,
+) -> list:
+    """Both feet's ``(result, confidence)`` (left, right) for one frame, from the side
+    views ``side``: the pooled foot candidates (a view's labels swap when the legs
+    cross in it; a view that lost a label also offers its low contour maxima), ordered
+    left/right across the facing (``prm.feet_pairing``); a foot with a ``stale`` prior
+    (just found again) lets the other foot's continuity decide. A foot kicked up fast
+    leaves its 2D track: then the views' other contour maxima, beyond an arm's reach
+    of both ``shoulders`` (no hand), confirmed by three views or more.
+
+    Args:
+        hips, shoulders: (2, 3) this frame's (left, right) estimates, metres.
+        priors: per foot, (3,) where it should be now, or None.
+    """
+    reach_leg = 1.15 * (body.thigh + body.shank)
+    reach_arm, _ = arm_reach(body)
+    thr = prm.max_stereo_error
+    recs = {n: records[n] for n in side}
+    low = np.array([mid_hip[0], mid_hip[1], prm.foot_search_below])
+    rows = rig.project(low[None], list(side))[:, 0, 1]
+    pools, labels = candidates.labelled(recs, FEET, below=dict(zip(side, rows, strict=True)))
+    feet = list(consensus.consensus_pair(
+        rig, pools, thr, priors, tuple((hips[k], reach_leg) for k in range(2)),
+        labels=labels, side=fusion.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2),
+        **dict(prm.feet_pairing, stale=stale)))
+    out = [(r, consensus.pair_confidence(r)) for r in feet]
+    for k in range(2):
+        if feet[k] is not None:
+            continue
+        pool = candidates.untracked_maxima(recs)
+        other = feet[1 - k][0][None] if feet[1 - k] is not None else np.zeros((0, 3))
+        avoid = (np.vstack([shoulders, other]),
+                 np.r_[np.full(2, reach_arm), np.full(len(other), 0.15)])
+        r = consensus.consensus_point(rig, pool, thr, None, reach=(hips[k], reach_leg),
+                                      avoid=avoid, z_range=(-0.2, 2.4))
+        if r is not None and len(r[2]) >= 3:
+            feet[k] = r
+            out[k] = (r, 0.6)
+    return out
 
 
 def heel_end(blob: hull.FloorBlob, clear: float = 0.25) -> int | None:

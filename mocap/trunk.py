@@ -8,12 +8,14 @@ metres, world frame, Z up.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
 
-from mocap import fusion
+from mocap import consensus, fusion
 from mocap.body import Body
 from mocap.hull import Trunk
-from mocap.rig import Camera
+from mocap.rig import Camera, Rig
 from mocap.views import ViewRecord
 
 TRUNK_LANDMARKS = ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip")
@@ -115,3 +117,20 @@ def place_trunk(mid_hip: np.ndarray, mid_sh: np.ndarray, up: np.ndarray,
         "l_hip": mid_hip + left * body.hip_width / 2,
         "r_hip": mid_hip - left * body.hip_width / 2,
     }
+
+
+def find_head(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
+              prior: np.ndarray | None, threshold: float, reach, z_range):
+    """The head top from its labelled feature in the views ``cams``; when fewer than
+    three views agree on those labels, from all the views' Lv maxima (label-free)
+    where more views agree. A :func:`mocap.consensus.consensus_point` result or None."""
+    obs = {n: records[n].features["head"][None] for n in cams
+           if "head" in records[n].features}
+    r = consensus.consensus_point(rig, obs, threshold, prior, reach=reach, z_range=z_range)
+    if r is None or len(r[2]) < 3:
+        pool = {n: records[n].maxima for n in cams if len(records[n].maxima)}
+        r2 = consensus.consensus_point(rig, pool, threshold, prior, reach=reach,
+                                       z_range=z_range)
+        if r2 is not None and (r is None or len(r2[2]) > len(r[2])):
+            r = r2
+    return r

@@ -1,0 +1,104 @@
+"""The engine's settings (:class:`EngineParams`), one frozen record checked on
+creation; the defaults are the ones ``kickcap eval`` measured best.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+LIMB_METHODS = ("paper", "bones", "ik")
+TRUNK_METHODS = ("hull", "paper")
+
+
+@dataclass(frozen=True)
+class EngineParams:
+    """Engine settings; defaults are the ones measured by ``kickcap eval``.
+
+    Attributes:
+        limb_method: ``"paper"`` (arc inside every silhouette, midpoint), ``"bones"``
+            (bone lines scored against the silhouettes, the paper's future work) or
+            ``"ik"`` (analytic IK, the baseline). ``"bones"`` is the default: on studio
+            takes of kick, walk, punch and dance_a (``kickcap eval``) its elbows and
+            knees came out nearer the truth than the paper's arc midpoint.
+        hand_rule_width: the hand rule's threshold, in shoulder widths.
+        max_stereo_error: reprojection error (px) above which a stereo pair is
+            not trusted.
+        lost_after: frames without a head estimate before tracking is declared lost.
+        threads: threads for the per-camera analysis (1: all in the calling thread;
+            measured: no faster, the interpreter lock binds the analysis).
+        processes: 2 analyses every other side camera in a child process
+            (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
+            close the engine (or use ``with``) to stop it.
+        round_below: top-view elongation under which the body's direction is not
+            updated (fully trusted from ``round_below + 0.4``).
+        elbow_margin: a hand found where a forearm's skin blob ends is moved to the
+            blob's far end when it sits this much (m) nearer the upper arm's length
+            from the shoulder than that end does (it is the elbow).
+        min_hand_views: a hand seen by fewer views is believed only within
+            ``pair_radius`` metres of its previous position (else: not visible).
+        trunk: ``"hull"`` (the trunk and its facing from the visual hull around the
+            last torso, :func:`mocap.hull.find_trunk`: beyond the paper) or
+            ``"paper"`` (the silhouette centroids, the top view's principal axis and
+            its arm-free core). ``"hull"`` is the default: measured by ``kickcap
+            eval``, it places the trunk several times nearer the truth.
+        trunk_radius: the hull sphere's radius, in units of ``shoulder_height`` (half
+            the trunk's length).
+        flat_below: trunk flatness under which the hull's shoulder line does not
+            update the facing (fully trusted from ``flat_below + 0.3``).
+        head_radius: metres from the hull trunk's axis end (a trunk and a head above
+            the torso) within which the head top must lie.
+        velocity_damping: the priors of the next frame are the positions moved by
+            this share of their last step (constant velocity, damped).
+        foot_search_below: height (m) under which a view that lost a foot's label
+            offers its unlabelled contour maxima as foot candidates.
+        feet_pairing: keyword arguments of :func:`mocap.consensus.consensus_pair` for
+            the feet (the views' 2D labels count for nothing: they swap as legs cross
+            in a view; left/right across the facing a little; continuity more than for
+            the hands: a foot 0.5 m from its prior loses a view's worth, where crossed
+            legs lend one foot's view to the other).
+        toe_search_px, toe_max_move: each foot point is moved to the toe tip (the
+            landmark; the contour's farthest point lies lower and further back:
+            measured 30-40 mm): the shoe's front-most silhouette pixel within
+            ``toe_search_px``, moving at most ``toe_max_move`` m, and on the floor the
+            front end of the shoe in the hull (:func:`mocap.legs.toe_tips`).
+        skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
+            shoulder is the elbow end of a forearm, not a hand.
+
+    With the hull trunk, the upper trunk (mid-shoulder) lies along the mean of the
+    hull's axis and the direction to the head (a spine that bends). A foot not found
+    from the foot labels is looked for among the other contour maxima farther than an
+    arm's reach from both shoulders (a foot kicked up fast, which the 2D tracking
+    loses), seen by three views or more.
+    """
+
+    limb_method: str = "bones"
+    hand_rule_width: float = 1.0
+    max_stereo_error: float = 12.0
+    lost_after: int = 3
+    threads: int = 2
+    processes: int = 1
+    round_below: float = 1.25
+    min_hand_views: int = 3
+    pair_radius: float = 0.15
+    elbow_margin: float = 0.05
+    trunk: str = "hull"
+    trunk_radius: float = 1.35
+    flat_below: float = 1.1
+    velocity_damping: float = 0.7
+    foot_search_below: float = 0.35
+    skin_shoulder_gap: float = 0.38
+    toe_search_px: float = 10.0
+    toe_max_move: float = 0.08
+    head_radius: float = 0.3
+    feet_pairing: dict = field(default_factory=lambda: {
+        "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("trunk", TRUNK_METHODS), ("limb_method", LIMB_METHODS)):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"EngineParams: field '{name}': expected one of "
+                                 f"{allowed}, got {value!r}")
+        if self.processes not in (1, 2):
+            raise ValueError(f"EngineParams: field 'processes': expected 1 or 2, "
+                             f"got {self.processes!r}")
