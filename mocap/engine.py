@@ -300,10 +300,9 @@ class Engine:
                 pos[JI[n]], conf[JI[n]] = p, c_trunk
         # feet from the pooled foot candidates, ordered left/right across the facing;
         # a foot just found again has a stale prior
-        feet = legs.find_feet(rig, body, records, side_found,
-                              pos[[JI["l_hip"], JI["r_hip"]]],
-                              pos[[JI["l_shoulder"], JI["r_shoulder"]]], mid_hip, facing,
-                              priors_of(FEET), self.feet_lost, prm)
+        shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
+        feet = legs.find_feet(rig, body, records, side_found, pos[[JI["l_hip"], JI["r_hip"]]],
+                              shoulders, mid_hip, facing, priors_of(FEET), self.feet_lost, prm)
         feet = [put(f, r, c) for f, (r, c) in zip(FEET, feet, strict=True)]
         self.feet_lost = tuple(r is None for r in feet)
         # the legs are finished (knees on their circles, toe tips) while the hands are
@@ -314,13 +313,10 @@ class Engine:
         job = {
             "found": found, "pos": pos.copy(), "previous": prev, "facing": self.facing,
             "method": prm.limb_method,
-            "tips": {f: pos[JI[f]].copy() for f in ("l_foot", "r_foot")},
-            "feet": pos[feet_idx].copy(),
             "views": (diag.views.get("l_foot", []), diag.views.get("r_foot", [])),
             "side": side_found,
             "floor": side_found + ([self.top.name] if top_rec is not None else []),
             "search_px": prm.toe_search_px, "max_move": prm.toe_max_move,
-            "hips": 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]]),
         }
         t_legs = time.perf_counter()
         sils = limbs.SilhouetteSet(rig, found, [records[n].mask for n in found])
@@ -335,7 +331,6 @@ class Engine:
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         facing_px, limit = hands_mod.rule_line(self.top, top_rec, body, mid_hip, facing,
                                                prm.hand_rule_width)
-        shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
         found_hands = hands_mod.find_hands(
             rig, body, {n: records[n] for n in hand_views}, self.top, top_rec, side_found,
             sils, shoulders, pos[feet_idx], priors_of(HANDS), facing, choice.side,
@@ -359,8 +354,8 @@ class Engine:
         seen = np.all(np.isfinite(head)) or trunk_fit is not None
         self.missed = 0 if seen else self.missed + 1
         t0 = time.perf_counter()
-        joints = {k: legs.limb_joint(k, body, pos, {}, prev, self.facing, prm.limb_method,
-                                     sils) for k in legs.ELBOWS}
+        joints = {k: legs.limb_joint(k, body, pos, prev, self.facing, prm.limb_method, sils)
+                  for k in legs.ELBOWS}
         if legs_out is None:
             legs_out = self._worker.collect_legs()
         joints.update(legs_out["knees"])

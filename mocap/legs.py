@@ -183,16 +183,16 @@ def toe_tips(
 
 
 def limb_joint(
-    k: int, body: Body, pos: np.ndarray, tips: Mapping[str, np.ndarray],
+    k: int, body: Body, pos: np.ndarray,
     previous: np.ndarray | None, facing: np.ndarray, method: str,
     sils: limbs.SilhouetteSet,
 ) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Elbow or knee ``k`` (a row of LIMB_CHAINS) from its root and tip in ``pos``
-    ((14, 3) metres, world frame; the tip from ``tips`` where given): (joint (3,),
+    ((14, 3) metres, world frame): (joint (3,),
     confidence factor in [0, 1], IK joint (3,)), metres, world frame; None when the
     root or tip is unknown."""
     joint, root, tip, f1, f2 = LIMB_CHAINS[k]
-    r, h = pos[JI[root]], tips.get(tip, pos[JI[tip]])
+    r, h = pos[JI[root]], pos[JI[tip]]
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
         return None
     circle = limbs.limb_circle(r, h, getattr(body, f1), getattr(body, f2))
@@ -217,8 +217,10 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
     names = job["found"]
     if sils is None:
         sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
-    knees = {k: limb_joint(k, body, job["pos"], job["tips"], job["previous"], job["facing"],
-                           job["method"], sils) for k in KNEES}
-    feet = toe_tips(rig, masks, job["feet"], job["facing"], job["views"], job["side"],
-                    job["floor"], job["search_px"], job["max_move"], job.get("hips"))
+    pos = job["pos"]
+    knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils)
+             for k in KNEES}
+    hips = 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]])
+    feet = toe_tips(rig, masks, pos[[JI[f] for f in FEET]], job["facing"], job["views"],
+                    job["side"], job["floor"], job["search_px"], job["max_move"], hips)
     return {"feet": feet, "knees": knees}
