@@ -123,6 +123,8 @@ class Engine:
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.diagnostics = Diagnostics()
+        self._hull_part = None  # (start, {camera: mask}, slices) sampled by analyze()
+        self._hull_time = 0.0
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
         self._pool = ThreadPoolExecutor(self.params.threads) if self.params.threads > 1 else None
@@ -174,15 +176,31 @@ class Engine:
                              for n, q in zip(SIDE_FEATURES, p, strict=True) if n in names}
         return out
 
+    def _trunk_start(self, mid_hip: np.ndarray | None = None) -> np.ndarray | None:
+        """Where the hull's trunk search starts: the last torso, else above the
+        centroids' mid-hip (None when neither is known)."""
+        start = self.previous[JI["torso"]] if self.previous is not None else None
+        if start is not None and np.all(np.isfinite(start)):
+            return start
+        if mid_hip is None or not np.all(np.isfinite(mid_hip)):
+            return None
+        return mid_hip + self.body.shoulder_height * fusion.UP
+
     def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:
         """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set.
 
         Each camera's step is independent; the hints are the previous pose projected,
-        so this could run in another process (see :mod:`app.distributed`).
+        so this could run in another process (see :mod:`app.distributed`). With the
+        analysis process, each process also samples its views' silhouettes on the
+        trunk's hull grid (where the last torso was), which :meth:`fuse` then needs
+        only to combine.
         """
         hints = self._hints()
+        self._hull_part, self._hull_time = None, 0.0
+        start = self._trunk_start() if self.params.trunk == "hull" else None
+        grid = None if start is None else (start, self._trunk_radius())
         if self._worker is not None:
-            self._worker.submit(frames, hints)
+            self._worker.submit(frames, hints, grid)
         todo = [(c.name, frames.get(c.name)) for c in self.rig
                 if c.name in self.analyzers and frames.get(c.name) is not None]
 
@@ -193,8 +211,32 @@ class Engine:
         out = dict(map(one, todo)) if self._pool is None else dict(self._pool.map(one, todo))
         if self._worker is None:
             return out
-        out.update(self._worker.collect())
+        part = None
+        if grid is not None:
+            t0 = time.perf_counter()
+            own = {n: r.mask for n, r in out.items() if r.found}
+            part = (list(own), hull.hull_slices(self.rig, list(own), list(own.values()),
+                                                hull.trunk_grid(*grid)))
+            self._hull_time = time.perf_counter() - t0
+        theirs, their_part = self._worker.collect()
+        out.update(theirs)
+        if part is not None and their_part is not None:
+            self._hull_part = (start, {n: out[n].mask for n in part[0] + their_part[0]},
+                               part[1] & their_part[1])
         return {c.name: out[c.name] for c in self.rig if c.name in out}
+
+    def _trunk_radius(self) -> float:
+        return self.params.trunk_radius * self.body.shoulder_height
+
+    def _known_hull(self, start: np.ndarray, records: dict[str, ViewRecord]):
+        """The hull slices :meth:`analyze` sampled, if they are of these records' masks
+        on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`."""
+        part, self._hull_part = self._hull_part, None
+        if part is None or not np.array_equal(part[0], start):
+            return None
+        if any(n not in records or records[n].mask is not m for n, m in part[1].items()):
+            return None
+        return list(part[1]), part[2]
 
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.
@@ -262,13 +304,13 @@ class Engine:
         mid_hip = mid_hip[0]
         trunk_fit = None
         if prm.trunk == "hull" and np.all(np.isfinite(mid_hip)):
-            start = prev[JI["torso"]] if prev is not None else None
-            if start is None or not np.all(np.isfinite(start)):
-                start = mid_hip + body.shoulder_height * fusion.UP
+            start = self._trunk_start(mid_hip)
             t0 = time.perf_counter()
             trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found], start,
-                                        prm.trunk_radius * body.shoulder_height)
-            diag.timings["hull"] = time.perf_counter() - t0
+                                        self._trunk_radius(),
+                                        known=self._known_hull(start, records))
+            diag.timings["hull"] = time.perf_counter() - t0 + self._hull_time
+        self._hull_part, self._hull_time = None, 0.0
         if trunk_fit is not None:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
             self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)

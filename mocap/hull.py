@@ -127,11 +127,21 @@ class Trunk:
     top: np.ndarray | None = None
 
 
+def trunk_grid(start: np.ndarray, radius: float, cell: float = 0.03,
+               cell_z: float = 0.05) -> SliceGrid:
+    """The grid :func:`find_trunk` samples around ``start`` (3,) metres: the sphere of
+    ``radius`` and 0.25 m around it, 0.15 m more above (the head's top)."""
+    half = radius + 0.25
+    n = int(np.ceil(2 * half / cell)) | 1
+    zs = tuple(float(start[2]) + np.arange(-half, half + 0.15 + 1e-9, cell_z))
+    return SliceGrid((float(start[0]), float(start[1])), n, cell, zs)
+
+
 def find_trunk(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], start: np.ndarray,
     radius: float, cell: float = 0.03, cell_z: float = 0.05, iterations: int = 4,
-    min_points: int = 30,
-    top_beyond: float = 0.35, top_radius: float = 0.1,
+    min_points: int = 30, top_beyond: float = 0.35, top_radius: float = 0.1,
+    known: tuple[Sequence[str], np.ndarray] | None = None,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -141,12 +151,22 @@ def find_trunk(
     spine and the shoulders. Each iteration moves the sphere to the centroid of what
     it holds. None when the sphere holds fewer than ``min_points`` grid points.
     The head's top is looked for beyond ``top_beyond`` metres along the axis.
+
+    Args:
+        names, masks: the cameras with a silhouette, and those silhouettes.
+        known: ``(cameras, slices)``: :func:`hull_slices` of some of ``names`` on
+            :func:`trunk_grid` ``(start, radius, cell, cell_z)``, already sampled (by the process
+            that analysed those views); only the other cameras are sampled here.
     """
-    half = radius + 0.25
-    n = int(np.ceil(2 * half / cell)) | 1
-    zs = tuple(float(start[2]) + np.arange(-half, half + 0.15 + 1e-9, cell_z))
-    grid = SliceGrid((float(start[0]), float(start[1])), n, cell, zs)
-    k, r, c = np.nonzero(hull_slices(rig, names, masks, grid))
+    grid = trunk_grid(start, radius, cell, cell_z)
+    zs = grid.zs
+    done = set(known[0]) if known is not None else set()
+    rest = [i for i, n in enumerate(names) if n not in done]
+    inside = hull_slices(rig, [names[i] for i in rest], [masks[i] for i in rest], grid) \
+        if rest or known is None else None
+    if known is not None:
+        inside = known[1] if inside is None else inside & known[1]
+    k, r, c = np.nonzero(inside)
     if len(k) < min_points:
         return None
     xy = grid.to_world(np.stack([c, r], axis=1))

@@ -16,6 +16,7 @@ from multiprocessing import shared_memory
 
 import numpy as np
 
+from mocap import hull
 from mocap.body import Body
 from mocap.legs import finish_legs
 from mocap.rig import Rig
@@ -48,17 +49,23 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
                 conn.send(finish_legs(rig, body, {n: masks[index[n]] for n in job["found"]},
                                       job))
                 continue
-            present, hints = msg
-            out = {}
+            present, hints, grid = msg
+            out, own = {}, {}
             for i, a in enumerate(analyzers):
                 if not present[i]:
                     continue
                 rec = a.analyze(images[i], hints.get(a.camera))
+                if rec.found:
+                    own[a.camera] = rec.mask
                 if rec.mask is not None:
                     masks[index[a.camera]] = rec.mask
                     rec.mask = None  # travels through shared memory
                 out[a.camera] = rec
-            conn.send(out)
+            part = None
+            if grid is not None:  # these views' share of the trunk's hull
+                part = (list(own), hull.hull_slices(rig, list(own), list(own.values()),
+                                                    hull.trunk_grid(*grid)))
+            conn.send((out, part))
     finally:
         del images, masks
         shm_in.close()
@@ -108,8 +115,13 @@ class ViewWorker:
         self._pending: list[bool] | None = None
         self._legs_pending = False
 
-    def submit(self, frames: Mapping[str, np.ndarray | None], hints: Mapping[str, dict]) -> None:
-        """Hand over one frame set; the images are copied, the caller may reuse them."""
+    def submit(self, frames: Mapping[str, np.ndarray | None], hints: Mapping[str, dict],
+               grid: tuple | None = None) -> None:
+        """Hand over one frame set; the images are copied, the caller may reuse them.
+
+        ``grid``: :func:`mocap.hull.trunk_grid`'s arguments, to sample these views'
+        silhouettes on it too (:meth:`collect` then returns them).
+        """
         if self._legs_pending:  # a frame abandoned half way: drop its answer
             self.collect_legs()
         if self._pending is not None:
@@ -120,19 +132,20 @@ class ViewWorker:
             present.append(img is not None)
             if img is not None:
                 self._images[i] = img
-        self._conn.send((present, {n: hints[n] for n, _ in self.cameras if n in hints}))
+        self._conn.send((present, {n: hints[n] for n, _ in self.cameras if n in hints}, grid))
         self._pending = present
 
-    def collect(self) -> dict[str, ViewRecord]:
-        """The records of the frame set last submitted (silhouettes copied out)."""
+    def collect(self) -> tuple[dict[str, ViewRecord], tuple | None]:
+        """The records of the frame set last submitted (silhouettes copied out), and
+        the hull slices asked for: ``(cameras, (len(zs), n, n) bool)`` or None."""
         if self._pending is None:
             raise RuntimeError("ViewWorker.collect: nothing was submitted")
-        out = self._conn.recv()
+        out, part = self._conn.recv()
         for name, _ in self.cameras:
             if name in out:
                 out[name].mask = self._masks[self._index[name]].copy()
         self._pending = None
-        return out
+        return out, part
 
     def submit_legs(self, job: dict, masks: Mapping[str, np.ndarray]) -> None:
         """Start :func:`mocap.legs.finish_legs` on ``job``; ``masks``: the silhouettes

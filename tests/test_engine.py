@@ -143,6 +143,9 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
     one = Engine(rig, body, bgs, EngineParams(processes=1))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
         assert two._worker is not None and set(two.analyzers) == {"h1", "h3", "top"}
+        known = two._known_hull
+        shared = []  # frames whose hull came sampled by both processes
+        two._known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
         for k, f in enumerate(frames):
             if k == 9:  # both forget the track
                 one.reset()
@@ -150,5 +153,6 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
             a, b = one.process(f), two.process(f)
             np.testing.assert_array_equal(a.positions, b.positions)
             assert list(one.diagnostics.records) == list(two.diagnostics.records)
+        assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
         worker = two._worker
     assert two._worker is None and worker._proc is None

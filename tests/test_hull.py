@@ -91,6 +91,31 @@ def test_find_trunk_recovers_a_leaning_trunk(rig, tilt, yaw):
     assert np.linalg.norm(got.top - (head_centre + 0.11 * frame[2])) < 0.04
 
 
+def test_find_trunk_from_slices_sampled_elsewhere(rig):
+    """The views' share of the hull sampled in another process (``known``) and the rest
+    here: the same trunk as sampling all here."""
+    frame = tilted_frame(20, 30)
+    centre = np.array([0.1, -0.2, 1.15])
+    masks = silhouettes(rig, [ellipsoid_points(centre, frame, [0.18, 0.11, 0.27])])
+    start, radius = centre + 0.05, 0.35
+    some = rig.names[0::2]
+    part = hull.hull_slices(rig, some, [masks[rig.names.index(n)] for n in some],
+                            hull.trunk_grid(start, radius))
+    whole = hull.find_trunk(rig, rig.names, masks, start, radius)
+    split = hull.find_trunk(rig, rig.names, masks, start, radius, known=(some, part))
+    assert whole is not None and split is not None
+    for a, b in zip(whole.__dict__.values(), split.__dict__.values(), strict=True):
+        np.testing.assert_array_equal(a, b)
+    # all views sampled elsewhere: nothing left to sample, the same trunk again
+    full = hull.hull_slices(rig, rig.names, masks, hull.trunk_grid(start, radius))
+    alone = hull.find_trunk(rig, rig.names, masks, start, radius, known=(rig.names, full))
+    np.testing.assert_array_equal(alone.centre, whole.centre)
+    # a wrong share (another camera's slices) changes it: the share is really used
+    wrong = hull.find_trunk(rig, rig.names, masks, start, radius,
+                            known=(some, np.zeros_like(part)))
+    assert wrong is None
+
+
 def test_find_trunk_without_a_person(rig):
     masks = [np.zeros((c.size[1], c.size[0]), np.uint8) for c in rig]
     assert hull.find_trunk(rig, rig.names, masks, np.array([0, 0, 1.0]), 0.35) is None
