@@ -6,6 +6,8 @@ error px, {camera: index of the candidate used})`` or None.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mocap.fusion import UP
@@ -22,46 +24,40 @@ def in_reach(points: np.ndarray, reach: tuple | None) -> np.ndarray:
     return (dist < reach[1]) & (dist > (reach[2] if len(reach) > 2 else 0.0))
 
 
-def consensus_point(
-    rig: Rig,
-    observations: dict[str, np.ndarray],
-    threshold: float,
-    prior: np.ndarray | None = None,
-    prior_radius: float = 0.5,
-    reach: tuple[np.ndarray, float] | None = None,
-    avoid: tuple[np.ndarray, float] | None = None,
-    rays: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
-    z_range: tuple[float, float] = (-0.2, 2.6),
-    bonus: dict[str, np.ndarray] | None = None,
-) -> tuple[np.ndarray, float, dict[str, int]] | None:
-    """Triangulate one feature from every view that reported a candidate for it,
-    rejecting views whose candidates disagree (the pair-wise generalisation of the
-    paper's view selection).
+@dataclass(frozen=True)
+class Proposals:
+    """Every two-view proposal of one pool of candidates and how each view confirms
+    it: the geometry of :func:`consensus_point`, which does not depend on the
+    landmark's prior, reach or bonus, so that two landmarks sharing a pool (left and
+    right) compute it once.
 
-    Every pair of candidates in two different views proposes a point (two-ray
-    midpoint); the proposal that the most views confirm (a candidate reprojecting
-    within ``threshold`` px) wins, ties broken by the smaller error; then a DLT over
-    the confirming candidates.
-
-    Args:
-        observations: camera name -> (K, 2) candidate pixels in that view (K >= 1).
-        threshold: reprojection error in pixels for a view to count as confirming.
-        prior: (3,) previous position: a proposal's score loses 0.45 per
-            ``prior_radius`` metres from it (at most 0.9, less than one more view).
-        reach: ``(centre (3,), radius m[, inner radius m])``: the point must lie within
-            the sphere (a hand within arm's reach of its shoulder) and outside the
-            inner one (a hand tip cannot touch its own shoulder).
-        avoid: ``(points (M, 3), radius m or (M,) radii)``: places the point cannot
-            be (a hand tip is not at either shoulder, where skin blobs also end).
-        rays: camera -> (origins (K, 3), unit directions (K, 3)) of the candidates,
-            when the caller has them already (see :func:`candidate_rays`).
-        z_range: heights (metres) the point may have.
-        bonus: camera -> (K,) score added when that candidate confirms (its 2D label
-            names this landmark).
-    Returns:
-        (point (3,), RMS reprojection error px, {camera: index of the candidate
-        used}), or None.
+    Attributes:
+        names: the views with candidates; cand: their (K, 2) pixels; rays: theirs.
+        threshold: the reprojection error (px) under which a view confirms.
+        points: (P, 3) the proposals (two-ray midpoints), metres.
+        which: (V, P) each view's candidate nearest to the proposal's projection;
+        err: (V, P) its error, px; confirms: (V, P) err < threshold;
+        count: (P,) confirming views; mean_err: (P,) their mean error.
     """
+
+    names: list
+    cand: list
+    rays: dict
+    threshold: float
+    points: np.ndarray
+    which: np.ndarray
+    err: np.ndarray
+    confirms: np.ndarray
+    count: np.ndarray
+    mean_err: np.ndarray
+
+
+def propose(
+    rig: Rig, observations: dict[str, np.ndarray], threshold: float,
+    rays: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+) -> Proposals | None:
+    """The proposals of ``observations`` (camera -> (K, 2) pixels) for
+    :func:`consensus_point`; None with fewer than two views or no pair."""
     names = [n for n in observations if len(observations[n])]
     if len(names) < 2:
         return None
@@ -91,6 +87,62 @@ def consensus_point(
     inl = err < threshold
     count = inl.sum(axis=0)
     mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
+    return Proposals(names, cand, rays, threshold, props, which, err, inl, count, mean_err)
+
+
+def consensus_point(
+    rig: Rig,
+    observations: dict[str, np.ndarray],
+    threshold: float,
+    prior: np.ndarray | None = None,
+    prior_radius: float = 0.5,
+    reach: tuple[np.ndarray, float] | None = None,
+    avoid: tuple[np.ndarray, float] | None = None,
+    rays: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    z_range: tuple[float, float] = (-0.2, 2.6),
+    bonus: dict[str, np.ndarray] | None = None,
+    proposals: Proposals | None = None,
+) -> tuple[np.ndarray, float, dict[str, int]] | None:
+    """Triangulate one feature from every view that reported a candidate for it,
+    rejecting views whose candidates disagree (the pair-wise generalisation of the
+    paper's view selection).
+
+    Every pair of candidates in two different views proposes a point (two-ray
+    midpoint); the proposal that the most views confirm (a candidate reprojecting
+    within ``threshold`` px) wins, ties broken by the smaller error; then a DLT over
+    the confirming candidates.
+
+    Args:
+        observations: camera name -> (K, 2) candidate pixels in that view (K >= 1).
+        threshold: reprojection error in pixels for a view to count as confirming.
+        prior: (3,) previous position: a proposal's score loses 0.45 per
+            ``prior_radius`` metres from it (at most 0.9, less than one more view).
+        reach: ``(centre (3,), radius m[, inner radius m])``: the point must lie within
+            the sphere (a hand within arm's reach of its shoulder) and outside the
+            inner one (a hand tip cannot touch its own shoulder).
+        avoid: ``(points (M, 3), radius m or (M,) radii)``: places the point cannot
+            be (a hand tip is not at either shoulder, where skin blobs also end).
+        rays: camera -> (origins (K, 3), unit directions (K, 3)) of the candidates,
+            when the caller has them already (see :func:`candidate_rays`).
+        z_range: heights (metres) the point may have.
+        bonus: camera -> (K,) score added when that candidate confirms (its 2D label
+            names this landmark).
+        proposals: :func:`propose` of these observations and threshold, when the
+            caller has it already (another landmark of the same pool).
+    Returns:
+        (point (3,), RMS reprojection error px, {camera: index of the candidate
+        used}), or None.
+    """
+    if proposals is None:
+        proposals = propose(rig, observations, threshold, rays)
+        if proposals is None:
+            return None
+    elif proposals.threshold != threshold:
+        raise ValueError(f"consensus_point: proposals made with threshold "
+                         f"{proposals.threshold}, asked for {threshold}")
+    names, cand, rays = proposals.names, proposals.cand, proposals.rays
+    props, which, inl = proposals.points, proposals.which, proposals.confirms
+    count, mean_err = proposals.count, proposals.mean_err
     valid = np.all(np.isfinite(props), axis=1) & (count >= 2)
     valid &= (props[:, 2] > z_range[0]) & (props[:, 2] < z_range[1])
     valid &= in_reach(props, reach)
@@ -236,12 +288,12 @@ def consensus_pair(
     full_rays = candidate_rays(rig, full)
     full_tags = {n: np.asarray(labels[n]) for n in full} if labels is not None else None
 
-    def one(k, remaining, rays, tags):
+    def one(k, remaining, rays, tags, proposals=None):
         bonus = ({n: np.where(t == k, label_bonus, 0.0) for n, t in tags.items()}
                  if tags is not None else None)
         prior = None if stale[k] else priors[k]
         r = consensus_point(rig, remaining, threshold, prior, reach=reaches[k], avoid=avoid,
-                            rays=rays, z_range=z_range, bonus=bonus)
+                            rays=rays, z_range=z_range, bonus=bonus, proposals=proposals)
         return r if r is None or believe is None or believe(k, r, prior) else None
 
     def term(k, r, tags):
@@ -279,7 +331,10 @@ def consensus_pair(
     # each landmark alone on the whole pool; when they do not compete for a candidate,
     # either order gives these same two (the best of a pool is the best of any part
     # of it that still holds it) -- or the same two the other way round
-    first = [one(k, full, full_rays, full_tags) for k in (0, 1)]
+    shared = propose(rig, full, threshold, full_rays)
+    if shared is None:
+        return None, None
+    first = [one(k, full, full_rays, full_tags, shared) for k in (0, 1)]
     if first[0] is None or first[1] is None:
         return tuple(first)
     if not any(first[1][2].get(n) == i for n, i in first[0][2].items()):

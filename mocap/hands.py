@@ -105,14 +105,17 @@ def find_hands(
     if hands[0] is None and hands[1] is None:
         hands = list(consensus.consensus_pair(rig, skin_pool, thr, priors, reaches, skin_avoid,
                                            side=left, believe=believe, centre=mid_sh))
+    skin_proposals = None  # the pool's geometry, shared by both hands
     for k in range(2):
         if hands[k] is not None:
             continue
         pts, radii = skin_avoid
         if hands[1 - k] is not None:
             pts, radii = np.vstack([pts, hands[1 - k][0][None]]), np.r_[radii, fold_arm]
-        r = consensus.consensus_point(rig, skin_pool, thr, priors[k], reach=reaches[k],
-                                   avoid=(pts, radii))
+        skin_proposals = skin_proposals or consensus.propose(rig, skin_pool, thr)
+        r = skin_proposals and consensus.consensus_point(
+            rig, skin_pool, thr, priors[k], reach=reaches[k], avoid=(pts, radii),
+            proposals=skin_proposals)
         hands[k] = r if r is not None and believe(k, r, priors[k]) else None
     ends = {n: rec.colour_hands for n, rec in records.items()}
     for k in range(2):

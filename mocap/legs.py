@@ -104,15 +104,19 @@ def find_feet(
         labels=labels, side=fusion.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2),
         **dict(prm.feet_pairing, stale=stale)))
     out = [(r, consensus.pair_confidence(r)) for r in feet]
+    pool = proposals = None  # shared by both feet
     for k in range(2):
         if feet[k] is not None:
             continue
-        pool = candidates.untracked_maxima(recs)
+        if pool is None:
+            pool = candidates.untracked_maxima(recs)
+            proposals = consensus.propose(rig, pool, thr)
         other = feet[1 - k][0][None] if feet[1 - k] is not None else np.zeros((0, 3))
         avoid = (np.vstack([shoulders, other]),
                  np.r_[np.full(2, reach_arm), np.full(len(other), 0.15)])
-        r = consensus.consensus_point(rig, pool, thr, None, reach=(hips[k], reach_leg),
-                                      avoid=avoid, z_range=(-0.2, 2.4))
+        r = proposals and consensus.consensus_point(
+            rig, pool, thr, None, reach=(hips[k], reach_leg), avoid=avoid,
+            z_range=(-0.2, 2.4), proposals=proposals)
         if r is not None and len(r[2]) >= 3:
             feet[k] = r
             out[k] = (r, 0.6)

@@ -134,6 +134,27 @@ def test_pair_follows_priors_then_left_right_once_a_prior_is_stale():
     assert b is None
 
 
+def test_proposals_made_once_serve_every_landmark_of_the_pool():
+    """consensus_point on shared proposals (left and right of one pool) gives what it
+    gives making them itself; proposals of another threshold are refused."""
+    from mocap.consensus import consensus_point, propose
+
+    rig = _pair_rig()
+    left_foot, right_foot = np.array([0.1, 0.15, 0.05]), np.array([0.1, -0.15, 0.05])
+    pools = _observe(rig, [left_foot, right_foot])
+    shared = propose(rig, pools, 8.0)
+    assert shared is not None and len(shared.points) == shared.count.size
+    for prior, reach in [(left_foot, None), (right_foot, (np.array([0.1, -0.2, 0.5]), 0.6))]:
+        own = consensus_point(rig, pools, 8.0, prior, reach=reach)
+        again = consensus_point(rig, pools, 8.0, prior, reach=reach, proposals=shared)
+        np.testing.assert_array_equal(own[0], again[0])
+        assert own[1:] == again[1:]
+        np.testing.assert_allclose(own[0], prior, atol=0.01)
+    with pytest.raises(ValueError, match="threshold"):
+        consensus_point(rig, pools, 4.0, left_foot, proposals=shared)
+    assert propose(rig, {"h0": pools["h0"]}, 8.0) is None  # one view: nothing to pair
+
+
 def test_view_candidates_pool_labels_and_untracked_maxima():
     from mocap import candidates
     from mocap.views import ViewRecord
