@@ -144,16 +144,18 @@ def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
 class SilhouetteTracker:
     """Silhouettes of one camera over time, examining only a box around the last one.
 
-    The box is the previous region's bounding box grown by ``margin`` of its size (and
-    at least ``min_margin`` pixels); when the new region touches the box's edge, a box
-    grown around it is examined, and when that fails too, or nothing is found, the
-    whole image. The result is the same as
-    :func:`silhouette` on the whole image, several times faster.
+    The box is the previous region's bounding box, each edge also moved on as far as
+    it moved since the frame before (constant velocity: a limb swung out keeps going),
+    grown by ``margin`` of its size (and at least ``min_margin`` pixels); when the new
+    region touches the box's edge, a box grown around it is examined, and when that
+    fails too, or nothing is found, the whole image. The result is the same as
+    :func:`silhouette` on the whole image (to a few pixels in a thousand frames where
+    the clean-up meets the box's edge), several times faster.
     """
 
     def __init__(
         self, bg: Background, params: SilhouetteParams | None = None,
-        margin: float = 0.15, min_margin: int = 16,
+        margin: float = 0.2, min_margin: int = 16,
     ) -> None:
         self.bg = bg
         self.params = params or SilhouetteParams()
@@ -177,7 +179,12 @@ class SilhouetteTracker:
                                                  image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params)
-        self.box = box = bounding_box(mask)
+        last, self.box = self.box, bounding_box(mask)
+        box = self.box
+        if box is not None and last is not None:  # where each edge is going
+            ahead = [2 * b - a for b, a in zip(box, last, strict=True)]
+            box = (min(box[0], ahead[0]), min(box[1], ahead[1]),
+                   max(box[2], ahead[2]), max(box[3], ahead[3]))
         self.roi = None if box is None else _grow(box, self.margin, self.min_margin, image.shape)
         return mask
 

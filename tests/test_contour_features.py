@@ -101,6 +101,30 @@ def test_silhouette_ignores_shadow_and_noise():
     assert empty.max() == 0
 
 
+def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
+    """A region moving 30 px a frame: from the third frame the box is examined once, it
+    reaches ahead of the motion, and the masks are the whole image's."""
+    import mocap.silhouette as sil
+
+    calls = []
+    whole = sil.silhouette
+    monkeypatch.setattr(sil, "silhouette", lambda *a, **k: calls.append(1) or whole(*a, **k))
+    plate = np.full((240, 320, 3), (90, 140, 170), np.uint8)
+    bg = Background.from_plate(plate)
+    tracker = SilhouetteTracker(bg)
+    for k in range(6):
+        img = plate.copy()
+        x = 20 + 30 * k
+        cv2.rectangle(img, (x, 60), (x + 50, 200), (40, 60, 200), -1)
+        calls.clear()
+        mask = tracker(img)
+        assert np.array_equal(mask, whole(img, bg))
+        if k >= 2:
+            assert len(calls) == 1, k  # no second look
+            assert tracker.roi[2] >= x + 51 + 30  # next frame's right edge inside
+            assert tracker.roi[0] > x - 30  # and not grown behind as much
+
+
 def test_silhouette_at_half_resolution_matches_within_a_pixel():
     from mocap.silhouette import SilhouetteParams
 
