@@ -423,28 +423,29 @@ class Rig:
         params = self._stack.get(key)
         if params is None:
             cams = self.cameras if names is None else [self[n] for n in names]
+            K, dist = np.stack([c.K for c in cams]), np.stack([c.dist for c in cams])
             params = (
-                np.stack([c.R for c in cams]),
-                np.stack([c.t for c in cams]),
-                np.stack([c.K for c in cams]),
-                np.stack([c.dist for c in cams]),
+                np.ascontiguousarray(np.stack([c.R for c in cams]).transpose(0, 2, 1)),
+                np.stack([c.t for c in cams])[:, None, :],
+                *(dist[:, i : i + 1] for i in range(5)),  # k1, k2, p1, p2, k3: (C, 1)
+                K[:, 0:1, 0], K[:, 0:1, 1], K[:, 0:1, 2], K[:, 1:2, 1], K[:, 1:2, 2],
             )
             self._stack[key] = params
-        R, t, K, dist = params
+        RT, t, k1, k2, p1, p2, k3, fx, skew, cx, fy, cy = params
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        xc = pts @ R.transpose(0, 2, 1) + t[:, None, :]  # (C, N, 3); matmul: 10x einsum
+        xc = pts @ RT + t  # (C, N, 3); matmul: 10x einsum
         z = xc[..., 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(z > 1e-9, xc[..., 0] / z, np.nan)
-            y = np.where(z > 1e-9, xc[..., 1] / z, np.nan)
-        k1, k2, p1, p2, k3 = (dist[:, i : i + 1] for i in range(5))
-        r2 = x * x + y * y
+        z = np.where(z > 1e-9, z, np.nan)  # behind the camera: NaN (quietly, onwards)
+        x, y = xc[..., 0] / z, xc[..., 1] / z
+        xx, yy = x * x, y * y
+        r2 = xx + yy
         radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        u = K[:, 0:1, 0] * xd + K[:, 0:1, 1] * yd + K[:, 0:1, 2]
-        v = K[:, 1:2, 1] * yd + K[:, 1:2, 2]
-        return np.stack([u, v], axis=-1)
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * xx)
+        yd = y * radial + p1 * (r2 + 2 * yy) + 2 * p2 * x * y
+        out = np.empty((*x.shape, 2))
+        out[..., 0] = fx * xd + skew * yd + cx
+        out[..., 1] = fy * yd + cy
+        return out
 
     def triangulate(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """n-view linear (DLT) triangulation over whatever views saw each point.
