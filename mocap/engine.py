@@ -294,23 +294,31 @@ class Engine:
             return tuple(prev[JI[f]] + self.velocity[JI[f]] if prev is not None else None
                          for f in names)
 
-        # the silhouette centroid (the paper's torso point) lies at the pelvis: the
-        # mid-hip, measured; all side views' centroid rays, linear triangulation
-        px = np.full((len(rig), 1, 2), np.nan)
-        for i, cam in enumerate(rig):
-            if cam.name in side_found:
-                px[i, 0] = records[cam.name].centroid
-        mid_hip, _ = rig.triangulate(px)
-        mid_hip = mid_hip[0]
+        def centroids_mid_hip():
+            """The silhouette centroid (the paper's torso point) lies at the pelvis: the
+            mid-hip, measured; all side views' centroid rays, linear triangulation."""
+            px = np.full((len(rig), 1, 2), np.nan)
+            for i, cam in enumerate(rig):
+                if cam.name in side_found:
+                    px[i, 0] = records[cam.name].centroid
+            return rig.triangulate(px)[0][0]
+
+        # (two side views saw the person: their centroids triangulate, so the hull's
+        # search has a start even without a last torso)
+        start, mid_hip = self._trunk_start(), None
+        if start is None or prm.trunk != "hull":
+            mid_hip = centroids_mid_hip()
+            start = start if start is not None else self._trunk_start(mid_hip)
         trunk_fit = None
-        if prm.trunk == "hull" and np.all(np.isfinite(mid_hip)):
-            start = self._trunk_start(mid_hip)
+        if prm.trunk == "hull" and start is not None:
             t0 = time.perf_counter()
             trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found], start,
                                         self._trunk_radius(),
                                         known=self._known_hull(start, records))
             diag.timings["hull"] = time.perf_counter() - t0 + self._hull_time
         self._hull_part, self._hull_time = None, 0.0
+        if trunk_fit is None and mid_hip is None:
+            mid_hip = centroids_mid_hip()
         if trunk_fit is not None:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
             self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)
