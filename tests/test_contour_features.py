@@ -101,6 +101,24 @@ def test_silhouette_ignores_shadow_and_noise():
     assert empty.max() == 0
 
 
+def test_foreground_reusing_its_work_arrays_gives_the_same_mask():
+    from mocap.silhouette import Scratch, SilhouetteParams, foreground
+
+    rng = np.random.default_rng(1)
+    plate = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    img = np.clip(plate + rng.normal(0, 20, plate.shape), 0, 255).astype(np.uint8)
+    img[30:90, 50:110] = (40, 60, 200)
+    bg, p, scratch = Background.from_plate(plate), SilhouetteParams(), Scratch()
+    fresh = foreground(img, bg, p)
+    assert 0 < fresh.sum() / 255 < fresh.size
+    # a large call, then a smaller one in the same (now larger) arrays, then large again
+    np.testing.assert_array_equal(foreground(img, bg, p, scratch), fresh)
+    sub = Background(bg.image[10:50, 20:70], bg.inv_norm2[10:50, 20:70])
+    np.testing.assert_array_equal(foreground(img[10:50, 20:70], sub, p, scratch),
+                                  fresh[10:50, 20:70])
+    np.testing.assert_array_equal(foreground(img, bg, p, scratch), fresh)
+
+
 def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
     """A region moving 30 px a frame: from the third frame the box is examined once, it
     reaches ahead of the motion, and the masks are the whole image's."""
