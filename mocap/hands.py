@@ -55,6 +55,9 @@ def rule_line(top: Camera | None, top_rec: ViewRecord | None, body: Body,
     return a[1] - a[0], limit
 
 
+TIP_INSET_PX = 3.0  # how far inside the top view's region a hand tip's ray is cast
+
+
 def find_hands(
     rig: Rig, body: Body, records: Mapping[str, ViewRecord], top: Camera | None,
     top_rec: ViewRecord | None, side: Sequence[str], sils: limbs.SilhouetteSet,
@@ -128,10 +131,15 @@ def find_hands(
         rows = [sils.names.index(n) for n in side]
 
         def from_above(pixel, z_top, z_bottom):
+            # a contour tip is on the region's very edge, where the side views'
+            # silhouettes are too: look a few pixels in, towards the region's centroid
+            inward = top_rec.centroid - pixel
+            pixel = pixel + TIP_INSET_PX * inward / max(float(np.hypot(*inward)), 1e-9)
             return first_hull_point(top, pixel, lambda p: sils.inside(p)[rows],
                                            z_top, z_bottom)
 
-        hands_from_above(hands, top, top_rec, from_above, reaches, fold_arm, priors)
+        hands_from_above(hands, top, top_rec, from_above, reaches, fold_arm, priors,
+                         (feet, np.full(len(feet), 0.15)))
     return hands
 
 
@@ -204,7 +212,7 @@ def first_hull_point(
 
 
 def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, reaches,
-                     fold_arm: float, priors) -> None:
+                     fold_arm: float, priors, avoid=None) -> None:
     """Hands the side cameras miss (held in front of the body, hidden against it) from
     the top camera alone: the topmost body point down its ray through a hand tip it
     sees (``from_above(pixel, z_top, z_bottom)``, the side views' silhouettes in
@@ -213,7 +221,8 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
     those side candidates is something else): such results are dropped first. The top
     view's own left/right labels are not trusted (the tips are near each other when
     this happens): each missing hand takes the tip whose point is within its reach,
-    away from the other hand, nearest its prior. In ``hands``, in place."""
+    away from the other hand, nearest its prior. In ``hands``, in place; ``avoid``:
+    as for :func:`one_for_two`."""
     if hands[0] is not None and hands[1] is not None:
         a, b = top.project(np.array([hands[0][0], hands[1][0]]))
         if np.hypot(*(a - b)) < 2 * candidates.SAME_PX:
@@ -221,7 +230,17 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
                 if len(hands[k][2]) <= 2 and top.name in hands[k][2]:
                     hands[k] = None
     tips = [top_rec.features[h] for h in HANDS if h in top_rec.features]
-    if not tips or (hands[0] is not None and hands[1] is not None):
+    if not tips:  # none labelled a hand: the view's sharp convex points
+        tips = list(top_rec.maxima)
+    if hands[0] is not None and hands[1] is not None:
+        # ... and where the hands were: two hands close together seen from above
+        # make one blunt bump, no tip
+        was = [top.project(p[None])[0] for p in priors
+               if p is not None and np.all(np.isfinite(p))]
+        one_for_two(hands, tips + [w for w in was if np.all(np.isfinite(w))], from_above,
+                    reaches, priors, top.name, avoid)
+        return
+    if not tips:
         return
     for k in range(2):
         shoulder, reach = reaches[k][0], reaches[k][1]
@@ -239,5 +258,47 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
             d = np.linalg.norm(hit - p) if p is not None and np.all(np.isfinite(p)) else 0.0
             if d < best_d:
                 best, best_d = hit, d
+        if best is None:
+            continue
+        hands[k] = (best, 0.0, {top.name: 0})
+
+
+def _avoided(point, avoid) -> bool:
+    if avoid is None:
+        return False
+    pts = np.asarray(avoid[0], np.float64).reshape(-1, 3)
+    radii = np.broadcast_to(np.asarray(avoid[1], np.float64), (len(pts),))
+    ok = np.all(np.isfinite(pts), axis=1)
+    return bool(np.any(np.linalg.norm(pts[ok] - point, axis=1) < radii[ok]))
+
+
+def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, avoid=None,
+                together: float = 0.35, explained: float = 0.15) -> None:
+    """Both hands found within ``together`` metres of each other, where the top camera
+    sees a hand tip whose topmost body point (``from_above``) neither is near (within
+    ``explained``): one hand was found twice -- a hand raised over the other, seen
+    from above one tip over the other hand and against the body from the side -- and
+    the other is that point. The hand within reach of it whose prior it suits better
+    than its own result does takes it; no point within ``avoid`` (``(points (M, 3),
+    radii (M,))``: the feet; a kicked foot is a sharp tip from above too). In
+    ``hands``, in place."""
+    if np.linalg.norm(hands[0][0] - hands[1][0]) >= together:
+        return
+    top_z = max(float(r[0][2]) + r[1] for r in reaches if np.all(np.isfinite(r[0])))
+    for tip in tips:
+        hit = from_above(tip, top_z, 0.1)
+        if hit is None or min(np.linalg.norm(hit - h[0]) for h in hands) < explained or \
+                _avoided(hit, avoid):
+            continue
+        best, gain = None, 0.0
+        for k in range(2):
+            p = priors[k]
+            if p is None or not np.all(np.isfinite(p)) or \
+                    not consensus.in_reach(hit[None], reaches[k])[0]:
+                continue
+            g = float(np.linalg.norm(hands[k][0] - p) - np.linalg.norm(hit - p))
+            if g > gain:
+                best, gain = k, g
         if best is not None:
-            hands[k] = (best, 0.0, {top.name: 0})
+            hands[best] = (hit, 0.0, {top_name: 0})
+            return

@@ -298,3 +298,39 @@ def test_a_hand_found_alone_goes_to_its_own_side_of_the_body():
     a, b = consensus_pair(rig, pools, 8.0, priors, reach, side=side,
                           centre=np.array([0.0, 0.0, 1.4]))
     assert b is None and np.linalg.norm(a[0] - hand) < 0.01
+
+
+def test_a_hand_found_twice_gives_one_place_to_the_top_cameras_point():
+    """Both hands found 12 cm apart (one hand twice: the other raised over it, hidden
+    from the side), while the top camera's tip shows a body point 45 cm above that
+    neither explains: the hand whose prior that point suits takes it; a point at a
+    foot, one out of reach, or hands far apart change nothing."""
+    from mocap.hands import one_for_two
+
+    low, raised = np.array([-0.55, 0.4, 0.85]), np.array([-0.55, 0.3, 1.3])
+    reaches = ((np.array([-0.2, 0.2, 1.45]), 0.75), (np.array([-0.2, -0.2, 1.45]), 0.75))
+    priors = (raised + 0.03, low - 0.02)  # where each was a frame ago
+
+    def fresh():
+        return [(low + [0.0, 0.12, 0.0], 1.0, {"h1": 0, "top": 0}), (low, 1.0, {"h2": 0})]
+
+    def above(point):
+        return lambda pixel, z_top, z_bottom: point
+
+    hands = fresh()
+    one_for_two(hands, [np.zeros(2)], above(raised), reaches, priors, "top")
+    np.testing.assert_array_equal(hands[0][0], raised)
+    assert hands[0][2] == {"top": 0} and np.array_equal(hands[1][0], low)
+    # the left hand's prior was where the right one is: no gain for it, none moves
+    hands = fresh()
+    one_for_two(hands, [np.zeros(2)], above(raised), reaches, (low, low), "top")
+    assert [h[0].tolist() for h in hands] == [h[0].tolist() for h in fresh()]
+    for point, avoid in [(raised, (raised[None] + 0.05, np.array([0.15]))),  # a foot
+                         (np.array([0.9, 0.3, 1.3]), None)]:  # beyond both arms
+        hands = fresh()
+        one_for_two(hands, [np.zeros(2)], above(point), reaches, priors, "top", avoid)
+        assert [h[0].tolist() for h in hands] == [h[0].tolist() for h in fresh()]
+    hands = fresh()
+    hands[1] = (low - [0.0, 0.5, 0.0], 1.0, {"h2": 0})  # 62 cm apart: two hands
+    one_for_two(hands, [np.zeros(2)], above(raised), reaches, priors, "top")
+    assert np.array_equal(hands[0][0], low + [0.0, 0.12, 0.0])
