@@ -216,30 +216,32 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
     """Hands the side cameras miss (held in front of the body, hidden against it) from
     the top camera alone: the topmost body point down its ray through a hand tip it
     sees (``from_above(pixel, z_top, z_bottom)``, the side views' silhouettes in
-    :func:`first_hull_point`), for a hand not found otherwise. Two hands
-    on one top-camera ray cannot both rest on that view and a single side view (one of
-    those side candidates is something else): such results are dropped first. The top
+    :func:`first_hull_point`), for a hand not found otherwise. A hand found twice gives
+    one place to a point the top camera sees (:func:`one_for_two`); otherwise two
+    hands on one top-camera ray cannot both rest on that view and a single side view
+    (one of those side candidates is something else): such results are dropped. The top
     view's own left/right labels are not trusted (the tips are near each other when
     this happens): each missing hand takes the tip whose point is within its reach,
     away from the other hand, nearest its prior. In ``hands``, in place; ``avoid``:
     as for :func:`one_for_two`."""
-    if hands[0] is not None and hands[1] is not None:
-        a, b = top.project(np.array([hands[0][0], hands[1][0]]))
-        if np.hypot(*(a - b)) < 2 * candidates.SAME_PX:
-            for k in range(2):
-                if len(hands[k][2]) <= 2 and top.name in hands[k][2]:
-                    hands[k] = None
     tips = [top_rec.features[h] for h in HANDS if h in top_rec.features]
     if not tips:  # none labelled a hand: the view's sharp convex points
         tips = list(top_rec.maxima)
     if hands[0] is not None and hands[1] is not None:
+        a, b = top.project(np.array([hands[0][0], hands[1][0]]))
+        one_ray = bool(np.hypot(*(a - b)) < 2 * candidates.SAME_PX)
         # ... and where the hands were: two hands close together seen from above
         # make one blunt bump, no tip
         was = [top.project(p[None])[0] for p in priors
                if p is not None and np.all(np.isfinite(p))]
-        one_for_two(hands, tips + [w for w in was if np.all(np.isfinite(w))], from_above,
-                    reaches, priors, top.name, avoid)
-        return
+        if one_for_two(hands, tips + [w for w in was if np.all(np.isfinite(w))], from_above,
+                       reaches, priors, top.name, avoid, close=one_ray):
+            return
+        if not one_ray:
+            return
+        for k in range(2):
+            if len(hands[k][2]) <= 2 and top.name in hands[k][2]:
+                hands[k] = None
     if not tips:
         return
     for k in range(2):
@@ -273,7 +275,7 @@ def _avoided(point, avoid) -> bool:
 
 
 def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, avoid=None,
-                together: float = 0.35, explained: float = 0.15) -> None:
+                together: float = 0.35, explained: float = 0.15, close: bool = False) -> bool:
     """Both hands found within ``together`` metres of each other, where the top camera
     sees a hand tip whose topmost body point (``from_above``) neither is near (within
     ``explained``): one hand was found twice -- a hand raised over the other, seen
@@ -281,9 +283,10 @@ def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, a
     the other is that point. The hand within reach of it whose prior it suits better
     than its own result does takes it; no point within ``avoid`` (``(points (M, 3),
     radii (M,))``: the feet; a kicked foot is a sharp tip from above too). In
-    ``hands``, in place."""
-    if np.linalg.norm(hands[0][0] - hands[1][0]) >= together:
-        return
+    ``hands``, in place; ``close``: the two count as near each other whatever the
+    distance (one top-camera ray holds both). Returns whether one moved."""
+    if not close and np.linalg.norm(hands[0][0] - hands[1][0]) >= together:
+        return False
     top_z = max(float(r[0][2]) + r[1] for r in reaches if np.all(np.isfinite(r[0])))
     for tip in tips:
         hit = from_above(tip, top_z, 0.1)
@@ -301,4 +304,5 @@ def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, a
                 best, gain = k, g
         if best is not None:
             hands[best] = (hit, 0.0, {top_name: 0})
-            return
+            return True
+    return False
