@@ -97,6 +97,7 @@ def find_hands(
 
     pools, labels = candidates.labelled(records, HANDS)
     hands = list(consensus.consensus_pair(rig, pools, thr, priors, reaches, avoid, labels=labels,
+                                       side_slope=prm.hands_side_slope,
                                        side=left, believe=believe, centre=mid_sh))
     # a hand off the contour (in front of the body): its skin-coloured blob ends, in
     # the views that agree. A forearm's blob ends at the elbow too, an upper arm from

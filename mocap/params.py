@@ -51,6 +51,13 @@ class EngineParams:
             this share of their last step (constant velocity, damped).
         foot_search_below: height (m) under which a view that lost a foot's label
             offers its unlabelled contour maxima as foot candidates.
+        hands_side_slope: the hands' left/right cue fades with how far apart they are
+            front to back, or how far in front of the chest a hand found alone is
+            (``side_slope`` of :func:`mocap.consensus.consensus_pair`): in front of the
+            body a hand crosses the midline as readily as not (a kick's arms swing
+            across). Measured on kick's left hand, p95: 0 -> 349 mm, 0.3-0.4 -> 140,
+            0.5-0.6 -> 60, 0.7-1.0 -> 352 (a swap chain elsewhere); the other six
+            studio takes the same for all.
         feet_pairing: keyword arguments of :func:`mocap.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
@@ -90,6 +97,7 @@ class EngineParams:
     toe_search_px: float = 10.0
     toe_max_move: float = 0.08
     head_radius: float = 0.3
+    hands_side_slope: float = 0.5
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 

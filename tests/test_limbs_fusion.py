@@ -334,3 +334,23 @@ def test_a_hand_found_twice_gives_one_place_to_the_top_cameras_point():
     hands[1] = (low - [0.0, 0.5, 0.0], 1.0, {"h2": 0})  # 62 cm apart: two hands
     one_for_two(hands, [np.zeros(2)], above(raised), reaches, priors, "top")
     assert np.array_equal(hands[0][0], low + [0.0, 0.12, 0.0])
+
+
+def test_a_hand_alone_far_in_front_of_the_chest_follows_its_prior_not_its_side():
+    """A hand 40 cm in front of the chest, 6 cm over the midline (arms swung across):
+    without the fade the side decides; with it (the engine's slope) continuity does."""
+    from mocap.consensus import consensus_pair
+    from mocap.params import EngineParams
+
+    rig = _pair_rig()
+    side = np.array([0.0, 1.0, 0.0])  # facing +x: the subject's left is +y
+    hand = np.array([0.4, -0.06, 1.1])  # the left hand, right of the midline
+    pools = _observe(rig, [hand])
+    reach = ((np.array([0.0, 0.18, 1.4]), 0.8), (np.array([0.0, -0.18, 1.4]), 0.8))
+    priors = (hand + [0.0, 0.05, 0.05], np.array([0.0, -0.5, 0.8]))
+    centre = np.array([0.0, 0.0, 1.4])
+    a, b = consensus_pair(rig, pools, 8.0, priors, reach, side=side, centre=centre)
+    assert a is None and np.linalg.norm(b[0] - hand) < 0.01  # its side won
+    a, b = consensus_pair(rig, pools, 8.0, priors, reach, side=side, centre=centre,
+                          side_slope=EngineParams().hands_side_slope)
+    assert b is None and np.linalg.norm(a[0] - hand) < 0.01  # its prior won
