@@ -38,6 +38,8 @@ class Proposals:
         which: (V, P) each view's candidate nearest to the proposal's projection;
         err: (V, P) its error, px; confirms: (V, P) err < threshold;
         count: (P,) confirming views; mean_err: (P,) their mean error.
+        errors: (V, K, P) every candidate's error (inf: padding or taken);
+        ends: (P, 2, 2) each proposal's two candidates as (view, index) rows.
     """
 
     names: list
@@ -50,6 +52,36 @@ class Proposals:
     confirms: np.ndarray
     count: np.ndarray
     mean_err: np.ndarray
+    errors: np.ndarray
+    ends: np.ndarray
+
+    def without(self, used: dict[str, int]) -> Proposals | None:
+        """The proposals of the pool less the candidates ``used`` (camera -> index,
+        as a result's): those of the other candidates, each view now confirming with
+        its nearest remaining one -- what :func:`propose` gives on the smaller pool, in
+        the same order, with candidates still indexed as in the whole pool. None when
+        no proposal is left."""
+        keep = np.ones(len(self.points), bool)
+        errors = self.errors.copy()
+        for n, i in used.items():
+            v = self.names.index(n)
+            errors[v, i] = np.inf
+            for end in range(2):
+                keep &= ~((self.ends[:, end, 0] == v) & (self.ends[:, end, 1] == i))
+        if not keep.any():
+            return None
+        return _scored(self.names, self.cand, self.rays, self.threshold, self.points[keep],
+                       errors[:, :, keep], self.ends[keep])
+
+
+def _scored(names, cand, rays, threshold, points, errors, ends) -> Proposals:
+    which = np.argmin(errors, axis=1)  # (V, P)
+    err = np.take_along_axis(errors, which[:, None], axis=1)[:, 0]
+    inl = err < threshold
+    count = inl.sum(axis=0)
+    mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
+    return Proposals(names, cand, rays, threshold, points, which, err, inl, count, mean_err,
+                     errors, ends)
 
 
 def propose(
@@ -63,11 +95,11 @@ def propose(
         return None
     cand = [np.asarray(observations[n], dtype=np.float64).reshape(-1, 2) for n in names]
     view_of = np.concatenate([np.full(len(c), i) for i, c in enumerate(cand)])
-    pts2d = np.concatenate(cand)
+    index_of = np.concatenate([np.arange(len(c)) for c in cand])
     rays = rays if rays is not None else candidate_rays(rig, observations)
     origins = np.concatenate([rays[n][0] for n in names])
     dirs = np.concatenate([rays[n][1] for n in names])
-    ii, jj = np.triu_indices(len(pts2d), k=1)
+    ii, jj = np.triu_indices(len(view_of), k=1)
     keep = view_of[ii] != view_of[jj]
     ii, jj = ii[keep], jj[keep]
     if len(ii) == 0:
@@ -82,12 +114,9 @@ def propose(
     d = projected[:, None] - obs_all[:, :, None]  # (V, K, P, 2)
     e = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
     e[~np.isfinite(e)] = np.inf
-    which = np.argmin(e, axis=1)  # (V, P)
-    err = np.take_along_axis(e, which[:, None], axis=1)[:, 0]
-    inl = err < threshold
-    count = inl.sum(axis=0)
-    mean_err = np.where(inl, err, 0).sum(axis=0) / np.maximum(count, 1)
-    return Proposals(names, cand, rays, threshold, props, which, err, inl, count, mean_err)
+    ends = np.stack([np.stack([view_of[ii], index_of[ii]], 1),
+                     np.stack([view_of[jj], index_of[jj]], 1)], 1)  # (P, 2, 2)
+    return _scored(names, cand, rays, threshold, props, e, ends)
 
 
 def consensus_point(
@@ -349,20 +378,16 @@ def consensus_pair(
     best, best_score = (None, None), -np.inf
     for order in ((0, 1), (1, 0)):
         results: list = [None, None]
-        remaining, rays, tags = full, full_rays, full_tags
         score = 0.0
         for step, k in enumerate(order):
-            r = first[k] if step == 0 else one(k, remaining, rays, tags)
+            if step == 0:
+                r = first[k]
+            else:  # what the first left: the pool's proposals less its candidates
+                rest = shared.without(results[order[0]][2])
+                r = one(k, full, full_rays, full_tags, rest) if rest is not None else None
             results[k] = r
             if r is not None:
-                score += term(k, r, tags)
-                remaining = {n: np.delete(p, r[2][n], axis=0) if n in r[2] else p
-                             for n, p in remaining.items()}
-                rays = {n: (np.delete(o, r[2][n], axis=0), np.delete(d, r[2][n], axis=0))
-                        if n in r[2] else (o, d) for n, (o, d) in rays.items()}
-                if tags is not None:
-                    tags = {n: np.delete(t, r[2][n]) if n in r[2] else t
-                            for n, t in tags.items()}
+                score += term(k, r, full_tags)
         score += side_term(results)
         if score > best_score:
             best, best_score = tuple(results), score

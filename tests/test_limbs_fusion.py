@@ -153,6 +153,18 @@ def test_proposals_made_once_serve_every_landmark_of_the_pool():
     with pytest.raises(ValueError, match="threshold"):
         consensus_point(rig, pools, 4.0, left_foot, proposals=shared)
     assert propose(rig, {"h0": pools["h0"]}, 8.0) is None  # one view: nothing to pair
+    # less a landmark's candidates: what proposing on the smaller pool gives
+    used = consensus_point(rig, pools, 8.0, left_foot)[2]
+    rest = shared.without(used)
+    smaller = propose(rig, {n: np.delete(p, used[n], axis=0) if n in used else p
+                            for n, p in pools.items()}, 8.0)
+    np.testing.assert_array_equal(rest.points, smaller.points)
+    np.testing.assert_array_equal(rest.count, smaller.count)
+    np.testing.assert_array_equal(rest.err, smaller.err)
+    np.testing.assert_array_equal(rest.mean_err, smaller.mean_err)
+    right = consensus_point(rig, pools, 8.0, right_foot, proposals=rest)
+    np.testing.assert_allclose(right[0], right_foot, atol=0.01)
+    assert all(pools[n][i] is not None and i != used[n] for n, i in right[2].items())
 
 
 def test_view_candidates_pool_labels_and_untracked_maxima():
