@@ -127,7 +127,10 @@ class Engine:
         self._hull_time = 0.0
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
-        self._pool = ThreadPoolExecutor(self.params.threads) if self.params.threads > 1 else None
+        # (with the analysis process below the calling thread does its share alone:
+        # threads beside it only crowd the two cores, measured 0.3-0.5 ms a frame slower)
+        self._pool = (ThreadPoolExecutor(self.params.threads)
+                      if self.params.threads > 1 and self.params.processes == 1 else None)
         # ... or every other side camera in a child process (the lock does not bind it)
         self._worker = None
         if self.params.processes > 1:

@@ -25,7 +25,8 @@ class EngineParams:
             not trusted.
         lost_after: frames without a head estimate before tracking is declared lost.
         threads: threads for the per-camera analysis (1: all in the calling thread;
-            measured: no faster, the interpreter lock binds the analysis).
+            measured: no faster, the interpreter lock binds the analysis); not used
+            with ``processes=2``.
         processes: 2 analyses every other side camera in a child process
             (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
             close the engine (or use ``with``) to stop it.
