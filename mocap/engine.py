@@ -75,6 +75,21 @@ class Diagnostics:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+TOP_COST = 0.6  # the top view's analysis against a side view's (measured: 1.7 vs 2.7 ms)
+
+
+def child_share(sides, top) -> list[str]:
+    """The cameras the analysis process takes: the top one and every other side camera,
+    as many as keep its share of the analysis (by :data:`TOP_COST`) at half or less --
+    the calling process has the fusion to do after its own share."""
+    mine = ([top] if top is not None else []) + list(sides[0::2])
+    cost = {c.name: TOP_COST if c is top else 1.0 for c in [*sides, top] if c is not None}
+    half = sum(cost.values()) / 2
+    while len(mine) > 1 and sum(cost[c.name] for c in mine) > half:
+        mine.pop()
+    return [c.name for c in mine]
+
+
 class Engine:
     """The multi-view pose engine (thin state around the pure functions).
 
@@ -134,7 +149,7 @@ class Engine:
         # ... or every other side camera in a child process (the lock does not bind it)
         self._worker = None
         if self.params.processes > 1:
-            mine = [c.name for c in sides[0::2]]
+            mine = child_share(sides, self.top)
             self._worker = ViewWorker(rig, body, mine, backgrounds, silhouette_params)
             for name in mine:
                 del self.analyzers[name]

@@ -4,7 +4,8 @@ The paper gave each camera its own PC. Here the views are independent too, but i
 Python process the analysis is bound by the interpreter lock (threads did not help:
 measured), so :class:`ViewWorker` runs the :class:`~mocap.views.ViewAnalyzer` of some
 cameras in a spawned child while the engine analyses the others. Images go in and
-silhouettes come back through shared memory; the small 2D records through a pipe. The
+silhouettes (and the top view's arm-free region) come back through shared memory; the
+small 2D records through a pipe. The
 records are the same as the in-process analysis gives, bit for bit.
 """
 
@@ -31,7 +32,7 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
     shm_in = shared_memory.SharedMemory(name=in_name)
     shm_out = shared_memory.SharedMemory(name=out_name)
     images = np.ndarray((len(cameras), *shape, 3), np.uint8, buffer=shm_in.buf)
-    masks = np.ndarray((len(rig), *shape), np.uint8, buffer=shm_out.buf)
+    masks = np.ndarray((len(rig) + 1, *shape), np.uint8, buffer=shm_out.buf)  # + a core
     analyzers = [ViewAnalyzer(name, role, Background.from_plate(plate), params)
                  for (name, role), plate in zip(cameras, plates, strict=True)]
     conn.send("ready")
@@ -60,6 +61,9 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
                 if rec.mask is not None:
                     masks[index[a.camera]] = rec.mask
                     rec.mask = None  # travels through shared memory
+                if rec.core is not None:  # the top view's arm-free region, likewise
+                    masks[len(rig)] = rec.core
+                    rec.core = True
                 out[a.camera] = rec
             part = None
             if grid is not None:  # these views' share of the trunk's hull
@@ -98,9 +102,9 @@ class ViewWorker:
         self.shape = shapes.pop()
         k, (h, w) = len(self.cameras), self.shape
         self._in = shared_memory.SharedMemory(create=True, size=k * h * w * 3)
-        self._out = shared_memory.SharedMemory(create=True, size=len(rig) * h * w)
+        self._out = shared_memory.SharedMemory(create=True, size=(len(rig) + 1) * h * w)
         self._images = np.ndarray((k, h, w, 3), np.uint8, buffer=self._in.buf)
-        self._masks = np.ndarray((len(rig), h, w), np.uint8, buffer=self._out.buf)
+        self._masks = np.ndarray((len(rig) + 1, h, w), np.uint8, buffer=self._out.buf)
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(
@@ -144,6 +148,8 @@ class ViewWorker:
         for name, _ in self.cameras:
             if name in out:
                 out[name].mask = self._masks[self._index[name]].copy()
+                if out[name].core is True:
+                    out[name].core = self._masks[-1].copy()
         self._pending = None
         return out, part
 

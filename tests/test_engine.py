@@ -142,7 +142,7 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
     frames[6] = {n: (None if n == "h2" else img) for n, img in frames[6].items()}
     one = Engine(rig, body, bgs, EngineParams(processes=1))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
-        assert two._worker is not None and set(two.analyzers) == {"h1", "h3", "top"}
+        assert two._worker is not None and set(two.analyzers) == {"h1", "h3", "h4"}
         known = two._known_hull
         shared = []  # frames whose hull came sampled by both processes
         two._known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
@@ -153,6 +153,9 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
             a, b = one.process(f), two.process(f)
             np.testing.assert_array_equal(a.positions, b.positions)
             assert list(one.diagnostics.records) == list(two.diagnostics.records)
+            tops = [e.diagnostics.records["top"] for e in (one, two)]  # the child's view
+            np.testing.assert_array_equal(tops[0].mask, tops[1].mask)
+            np.testing.assert_array_equal(tops[0].core, tops[1].core)
         assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
         worker = two._worker
     assert two._worker is None and worker._proc is None
