@@ -114,7 +114,7 @@ class SilhouetteSet:
         self.rig = rig
         self.names = list(names)
         self.cameras = [rig[n] for n in names]
-        self.masks = [(m[::step, ::step] > 0) for m in masks]
+        self.masks = [m[::step, ::step] for m in masks]  # views: only looked up
         self.step = step
 
     def inside(self, points: np.ndarray) -> np.ndarray:
@@ -131,7 +131,7 @@ class SilhouetteSet:
                 xi = np.round(px[:, 0]).astype(np.int64, copy=False)
                 yi = np.round(px[:, 1]).astype(np.int64, copy=False)
             ok = np.isfinite(px[:, 0]) & (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
-            out[i, ok] = m[yi[ok], xi[ok]]
+            out[i, ok] = m[yi[ok], xi[ok]] > 0
         return out
 
 
