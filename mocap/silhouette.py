@@ -167,13 +167,16 @@ def silhouette(
     return out
 
 
-def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
-    """``(x0, y0, x1, y1)`` of the nonzero pixels (x1, y1 exclusive), None if empty."""
-    pts = cv2.findNonZero(mask)
-    if pts is None:
+def bounding_box(mask: np.ndarray, within: tuple[int, int, int, int] | None = None
+                 ) -> tuple[int, int, int, int] | None:
+    """``(x0, y0, x1, y1)`` of the nonzero pixels (x1, y1 exclusive), None if empty;
+    ``within``: a box outside which the mask is known to be empty (only it is read)."""
+    x0, y0 = (within[0], within[1]) if within is not None else (0, 0)
+    sub = mask[within[1] : within[3], within[0] : within[2]] if within is not None else mask
+    x, y, bw, bh = cv2.boundingRect(sub)  # of the nonzero pixels, not listing them
+    if bw == 0 or bh == 0:
         return None
-    x, y, bw, bh = cv2.boundingRect(pts)
-    return x, y, x + bw, y + bh
+    return x0 + x, y0 + y, x0 + x + bw, y0 + y + bh
 
 
 class SilhouetteTracker:
@@ -207,7 +210,7 @@ class SilhouetteTracker:
             if roi is None:
                 break
             mask = silhouette(image, self.bg, self.params, roi, self._scratch)
-            box = bounding_box(mask)
+            box = bounding_box(mask, roi)
             if box is not None and not _touches(box, roi, image.shape):
                 break
             mask = None
@@ -215,8 +218,8 @@ class SilhouetteTracker:
                                                  image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params, scratch=self._scratch)
-        last, self.box = self.box, bounding_box(mask)
-        box = self.box
+            box = bounding_box(mask)
+        last, self.box = self.box, box
         if box is not None and last is not None:  # where each edge is going
             ahead = [2 * b - a for b, a in zip(box, last, strict=True)]
             box = (min(box[0], ahead[0]), min(box[1], ahead[1]),
