@@ -56,15 +56,25 @@ def hand_candidates(
     head: np.ndarray | None,
     height_px: float,
     params: SkinParams,
+    box: tuple[int, int, int, int] | None = None,
 ) -> np.ndarray:
     """Hand-tip candidates from skin blobs, (2K, 2) float64 pixels.
 
+    ``box``: ``(x0, y0, x1, y1)`` outside which ``skin`` is empty (only it is traced).
     Each blob of at least ``params.min_area`` pixels (its outline's area) away from the
     head gives both ends of its long axis (rows 2k and 2k + 1), found on the blob's
     outline: a region's extremes along any direction, and its nearest point to the
     head, lie on its boundary.
     """
-    contours, _ = cv2.findContours(skin, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if box is not None:  # only the box holds skin: trace there (a pixel's margin kept,
+        # as the tracer leaves an image's edge row out)
+        h, w = skin.shape
+        x0, y0 = max(0, box[0] - 2), max(0, box[1] - 2)
+        sub = skin[y0 : min(h, box[3] + 2), x0 : min(w, box[2] + 2)]
+        contours, _ = cv2.findContours(sub, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE,
+                                       offset=(x0, y0))
+    else:
+        contours, _ = cv2.findContours(skin, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out = []
     has_head = head is not None and bool(np.all(np.isfinite(head)))
     for c in contours:

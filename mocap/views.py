@@ -200,7 +200,8 @@ class ViewAnalyzer:
         # colour; a forearm's blob tells its hand end from its elbow end
         skin = skin_mask(image, mask, box, self.skin)
         height = float(np.ptp(contour.points[:, 1]))
-        rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height, self.skin)
+        rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height, self.skin,
+                                           box)
         rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t2
         return rec
 

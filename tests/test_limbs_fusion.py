@@ -204,6 +204,10 @@ def test_skin_blob_ends_are_the_long_axis_ends_away_from_the_head():
     assert np.hypot(*(np.array(got[1]) - [120, 100])) <= 6
     # without the head, the face is a blob too
     assert len(hand_candidates(skin, None, 180.0, SkinParams())) == 4
+    # traced only in the box that holds the skin (its edge on the bar's end): the same
+    box = (35, 8, 188, 156)
+    np.testing.assert_array_equal(
+        hand_candidates(skin, np.array([100.0, 10.0]), 180.0, SkinParams(), box), ends)
 
 
 def test_skin_far_ends_pair_each_blob_end_with_the_other():
