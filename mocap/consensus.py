@@ -6,6 +6,7 @@ error px, {camera: index of the candidate used})`` or None.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,6 +85,15 @@ def _scored(names, cand, rays, threshold, points, errors, ends) -> Proposals:
                      errors, ends)
 
 
+@functools.lru_cache(maxsize=64)
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair (i < j) of n candidates, read-only (shared by the cache)."""
+    ii, jj = np.triu_indices(n, k=1)
+    ii.setflags(write=False)
+    jj.setflags(write=False)
+    return ii, jj
+
+
 def propose(
     rig: Rig, observations: dict[str, np.ndarray], threshold: float,
     rays: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
@@ -94,12 +104,13 @@ def propose(
     if len(names) < 2:
         return None
     cand = [np.asarray(observations[n], dtype=np.float64).reshape(-1, 2) for n in names]
-    view_of = np.concatenate([np.full(len(c), i) for i, c in enumerate(cand)])
-    index_of = np.concatenate([np.arange(len(c)) for c in cand])
+    sizes = [len(c) for c in cand]
+    view_of = np.repeat(np.arange(len(cand)), sizes)
+    index_of = np.arange(len(view_of)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
     rays = rays if rays is not None else candidate_rays(rig, observations)
     origins = np.concatenate([rays[n][0] for n in names])
     dirs = np.concatenate([rays[n][1] for n in names])
-    ii, jj = np.triu_indices(len(view_of), k=1)
+    ii, jj = _pairs(len(view_of))
     keep = view_of[ii] != view_of[jj]
     ii, jj = ii[keep], jj[keep]
     if len(ii) == 0:

@@ -81,12 +81,16 @@ class Camera:
     t: np.ndarray
     device: int | str | None = None
     _rvec: np.ndarray = field(init=False, repr=False)
+    _rays: dict = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.validate()
         for name in ("K", "dist", "R", "t"):
             getattr(self, name).setflags(write=False)
         object.__setattr__(self, "_rvec", cv2.Rodrigues(self.R)[0])
+        # pixel -> ray direction, remembered: the fusion asks for the same features'
+        # rays pool after pool, frame after frame (the model is immutable)
+        object.__setattr__(self, "_rays", {})
 
     # --- construction -------------------------------------------------------------
 
@@ -299,13 +303,31 @@ class Camera:
             origins (N, 3) float64 metres world (the camera centre), directions (N, 3)
             float64 unit vectors, world frame; NaN rows for NaN pixels.
         """
-        norm = self.undistort(pixels)
-        d_cam = np.concatenate([norm, np.ones((len(norm), 1))], axis=1)
-        d = d_cam @ self.R  # R.T @ d_cam for each row
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        px = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+        keys = list(map(tuple, px.tolist()))
+        memo = self._rays
+        new = [i for i, k in enumerate(keys) if k not in memo]
+        fresh = {}
+        if new:
+            if len(memo) > 20_000:
+                memo.clear()
+            for i, row in zip(new, self._directions(px[new]), strict=True):
+                fresh[i] = row
+                if np.all(np.isfinite(row)):
+                    memo[keys[i]] = row
+        d = np.array([fresh[i] if i in fresh else memo[k] for i, k in enumerate(keys)]
+                     ).reshape(-1, 3)
         origins = np.broadcast_to(self.center, d.shape).copy()
         origins[~np.all(np.isfinite(d), axis=1)] = np.nan
         return origins, d
+
+    def _directions(self, pixels: np.ndarray) -> np.ndarray:
+        """(N, 2) pixels -> (N, 3) unit ray directions, world frame (NaN rows: NaN);
+        row by row the same whatever rows come with it (no matrix product)."""
+        norm = self.undistort(pixels)
+        R = self.R
+        d = norm[:, 0:1] * R[0] + norm[:, 1:2] * R[1] + R[2]  # R.T @ (x, y, 1)
+        return d / np.sqrt(d[:, 0:1] ** 2 + d[:, 1:2] ** 2 + d[:, 2:3] ** 2)
 
     def visible(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: in front of the camera and projecting inside the image."""

@@ -120,6 +120,24 @@ def test_ray_passes_through_point_and_visibility():
         assert not cam.visible(2 * cam.center[None] - p)[0]  # behind the camera
 
 
+def test_rays_remembered_are_the_rays_computed():
+    """A pixel's ray is the same bits alone, in any batch, and again from memory; NaN
+    pixels give NaN rays and are not remembered."""
+    rng = np.random.default_rng(5)
+    cam = random_rig(rng, n=1, distort=True).cameras[0]
+    px = rng.uniform([0, 0], [639, 479], size=(40, 2))
+    px[7] = np.nan
+    o, d = cam.ray(px)  # computed
+    assert np.isnan(d[7]).all() and np.isnan(o[7]).all() and np.isfinite(np.delete(d, 7, 0)).all()
+    assert len(cam._rays) == 39
+    for batch in (px[::-1], px[3:9], px[[5, 5, 30]]):
+        np.testing.assert_array_equal(cam.ray(batch)[1],
+                                      np.stack([cam._directions(p[None])[0] for p in batch]))
+    np.testing.assert_array_equal(cam.ray(px)[1], d)  # from memory
+    back = cam.project(o[:7] + 3.0 * d[:7])
+    assert np.abs(back - px[:7]).max() < 1e-6
+
+
 def test_midpoint_of_skew_lines():
     o1, d1 = np.array([[0, 0, 0.0]]), np.array([[1, 0, 0.0]])
     o2, d2 = np.array([[0, 0, 1.0]]), np.array([[0, 1, 0.0]])
