@@ -146,7 +146,7 @@ class Engine:
         # threads beside it only crowd the two cores, measured 0.3-0.5 ms a frame slower)
         self._pool = (ThreadPoolExecutor(self.params.threads)
                       if self.params.threads > 1 and self.params.processes == 1 else None)
-        # ... or every other side camera in a child process (the lock does not bind it)
+        # ... or half the cameras in a child process (the lock does not bind it)
         self._worker = None
         if self.params.processes > 1:
             mine = child_share(sides, self.top)

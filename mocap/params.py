@@ -27,7 +27,8 @@ class EngineParams:
         threads: threads for the per-camera analysis (1: all in the calling thread;
             measured: no faster, the interpreter lock binds the analysis); not used
             with ``processes=2``.
-        processes: 2 analyses every other side camera in a child process
+        processes: 2 analyses the top camera and some side cameras (half the work,
+            :func:`mocap.engine.child_share`) in a child process
             (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
             close the engine (or use ``with``) to stop it.
         round_below: top-view elongation under which the body's direction is not

@@ -31,7 +31,7 @@ def register(sub) -> None:
     p.add_argument("--repeat", type=int, default=2, help="passes over them (default 2)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
     p.add_argument("--processes", type=int, default=2, choices=(1, 2),
-                   help="2: every other side camera analysed in a child process, using "
+                   help="2: half the cameras analysed in a child process, using "
                         "both cores (default %(default)s)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
