@@ -109,6 +109,8 @@ def find_hands(
     if hands[0] is None and hands[1] is None:
         hands = list(consensus.consensus_pair(rig, skin_pool, thr, priors, reaches, skin_avoid,
                                            side=left, believe=believe, centre=mid_sh))
+    alone = [k for k in range(2) if hands[k] is not None]  # the contours gave one
+    alone = alone[0] if len(alone) == 1 else None
     skin_proposals = None  # the pool's geometry, shared by both hands
     for k in range(2):
         if hands[k] is not None:
@@ -121,6 +123,11 @@ def find_hands(
             rig, skin_pool, thr, priors[k], reach=reaches[k], avoid=(pts, radii),
             proposals=skin_proposals)
         hands[k] = r if r is not None and believe(k, r, priors[k]) else None
+    if alone is not None and hands[1 - alone] is not None and \
+            crossed(hands, priors, reaches, prm.hands_crossed):
+        # the contours' lone hand took its side of the body, the skin found the other
+        # hand there: each is where the other just was
+        hands.reverse()
     ends = {n: rec.colour_hands for n, rec in records.items()}
     for k in range(2):
         if hands[k] is not None:
@@ -142,6 +149,18 @@ def find_hands(
         hands_from_above(hands, top, top_rec, from_above, reaches, fold_arm, priors,
                          (feet, np.full(len(feet), 0.15)))
     return hands
+
+
+def crossed(hands, priors, reaches, margin: float) -> bool:
+    """Whether the two results (left, right), labels swapped, lie nearer both priors by
+    more than ``margin`` metres (the sum of the distances), each within the other
+    hand's reach."""
+    if any(p is None or not np.all(np.isfinite(p)) for p in priors):
+        return False
+    d = [[float(np.linalg.norm(hands[i][0] - priors[k])) for k in range(2)] for i in range(2)]
+    if d[0][1] + d[1][0] + margin >= d[0][0] + d[1][1]:
+        return False
+    return all(consensus.in_reach(hands[i][0][None], reaches[1 - i])[0] for i in range(2))
 
 
 def beyond_elbow(

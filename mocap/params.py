@@ -60,6 +60,11 @@ class EngineParams:
             across). Measured on kick's left hand, p95: 0 -> 349 mm, 0.3-0.4 -> 140,
             0.5-0.6 -> 60, 0.7-1.0 -> 352 (a swap chain elsewhere); the other six
             studio takes the same for all.
+        hands_crossed: a hand the contours gave alone, and the other from its skin
+            blobs, change labels when swapped they lie this much nearer (metres, summed)
+            where each just was (:func:`mocap.hands.crossed`). Measured on the demo's
+            program: left hand p95 346 mm -> 89 (0.3-0.6) or 68 (0.1); the seven studio
+            takes unchanged from 0.3 up.
         feet_pairing: keyword arguments of :func:`mocap.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
@@ -100,6 +105,7 @@ class EngineParams:
     toe_max_move: float = 0.08
     head_radius: float = 0.3
     hands_side_slope: float = 0.5
+    hands_crossed: float = 0.3
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 

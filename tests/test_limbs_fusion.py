@@ -370,3 +370,18 @@ def test_a_hand_alone_far_in_front_of_the_chest_follows_its_prior_not_its_side()
     a, b = consensus_pair(rig, pools, 8.0, priors, reach, side=side, centre=centre,
                           side_slope=EngineParams().hands_side_slope)
     assert b is None and np.linalg.norm(a[0] - hand) < 0.01  # its prior won
+
+
+def test_crossed_hands_change_labels_only_far_nearer_their_priors():
+    from mocap.hands import crossed
+
+    reach = ((np.array([0.0, 0.18, 1.4]), 0.8), (np.array([0.0, -0.18, 1.4]), 0.8))
+    a, b = np.array([0.3, -0.2, 1.2]), np.array([0.3, -0.1, 0.85])
+    hands = [(b, 1.0, {}), (a, 1.0, {})]  # left at b, right at a
+    assert crossed(hands, (a + 0.02, b - 0.02), reach, 0.3)  # each where the other was
+    assert not crossed(hands, (b, a), reach, 0.3)  # where they were: as they are
+    assert not crossed(hands, (a, None), reach, 0.3)  # a prior unknown
+    near = (a * 0.5 + b * 0.5 + [0.0, 0.0, 0.01], a * 0.5 + b * 0.5)
+    assert not crossed(hands, near, reach, 0.3)  # no clear gain
+    far = ((np.array([0.0, 0.18, 1.4]), 0.8), (np.array([0.0, -0.18, 1.4]), 0.1))
+    assert not crossed(hands, (a, b), far, 0.3)  # b beyond the right hand's reach
