@@ -130,6 +130,19 @@ def propose(
     return _scored(names, cand, rays, threshold, props, e, ends)
 
 
+def clear_of(points: np.ndarray, avoid: tuple | None) -> np.ndarray:
+    """(N,) bool: which of ``points`` (N, 3) lie outside every sphere of ``avoid`` =
+    ``(centres (M, 3), radius m or (M,) radii)`` (unknown centres ignored); all True
+    without one."""
+    if avoid is None:
+        return np.ones(len(points), bool)
+    centres = np.asarray(avoid[0], dtype=np.float64).reshape(-1, 3)
+    radii = np.broadcast_to(np.asarray(avoid[1], dtype=np.float64), (len(centres),))
+    known = np.all(np.isfinite(centres), axis=1)
+    d = np.linalg.norm(points[:, None] - centres[known][None], axis=2)
+    return np.all(d > radii[known][None], axis=1)
+
+
 def consensus_point(
     rig: Rig,
     observations: dict[str, np.ndarray],
@@ -186,16 +199,7 @@ def consensus_point(
     valid = np.all(np.isfinite(props), axis=1) & (count >= 2)
     valid &= (props[:, 2] > z_range[0]) & (props[:, 2] < z_range[1])
     valid &= in_reach(props, reach)
-    if avoid is not None:
-        pts_avoid = np.asarray(avoid[0], dtype=np.float64).reshape(-1, 3)
-        pts_avoid = pts_avoid[np.all(np.isfinite(pts_avoid), axis=1)]
-        if len(pts_avoid):
-            radii = np.broadcast_to(np.asarray(avoid[1], dtype=np.float64),
-                                    (len(np.asarray(avoid[0]).reshape(-1, 3)),))
-            radii = radii[np.all(np.isfinite(np.asarray(avoid[0], dtype=np.float64)
-                                             .reshape(-1, 3)), axis=1)]
-            d = np.linalg.norm(props[:, None] - pts_avoid[None], axis=2)
-            valid &= np.all(d > radii[None], axis=1)
+    valid &= clear_of(props, avoid)
     if not valid.any():
         return None
     # more confirming views win; among proposals as well confirmed, the one nearer the

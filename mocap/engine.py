@@ -232,9 +232,8 @@ class Engine:
         part = None
         if grid is not None:
             t0 = time.perf_counter()
-            own = {n: r.mask for n, r in out.items() if r.found}
-            part = (list(own), hull.hull_slices(self.rig, list(own), list(own.values()),
-                                                hull.trunk_grid(*grid)))
+            part = hull.trunk_share(self.rig, {n: r.mask for n, r in out.items() if r.found},
+                                    grid)
             self._hull_time = time.perf_counter() - t0
         theirs, their_part = self._worker.collect()
         out.update(theirs)
@@ -249,7 +248,7 @@ class Engine:
     def _known_hull(self, start: np.ndarray, records: dict[str, ViewRecord]):
         """The hull slices :meth:`analyze` sampled, if they are of these records' masks
         on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`."""
-        part, self._hull_part = self._hull_part, None
+        part = self._hull_part
         if part is None or not np.array_equal(part[0], start):
             return None
         if any(n not in records or records[n].mask is not m for n, m in part[1].items()):

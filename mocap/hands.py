@@ -285,15 +285,6 @@ def hands_from_above(hands: list, top: Camera, top_rec: ViewRecord, from_above, 
         hands[k] = (best, 0.0, {top.name: 0})
 
 
-def _avoided(point, avoid) -> bool:
-    if avoid is None:
-        return False
-    pts = np.asarray(avoid[0], np.float64).reshape(-1, 3)
-    radii = np.broadcast_to(np.asarray(avoid[1], np.float64), (len(pts),))
-    ok = np.all(np.isfinite(pts), axis=1)
-    return bool(np.any(np.linalg.norm(pts[ok] - point, axis=1) < radii[ok]))
-
-
 def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, avoid=None,
                 together: float = 0.35, explained: float = 0.15, close: bool = False) -> bool:
     """Both hands found within ``together`` metres of each other, where the top camera
@@ -311,7 +302,7 @@ def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, a
     for tip in tips:
         hit = from_above(tip, top_z, 0.1)
         if hit is None or min(np.linalg.norm(hit - h[0]) for h in hands) < explained or \
-                _avoided(hit, avoid):
+                not consensus.clear_of(hit[None], avoid)[0]:
             continue
         best, gain = None, 0.0
         for k in range(2):

@@ -102,6 +102,15 @@ def hull_slices(
     return inside.reshape(len(grid.zs), grid.n, grid.n) > 0
 
 
+def trunk_share(rig: Rig, masks: dict[str, np.ndarray], grid: tuple
+                ) -> tuple[list[str], np.ndarray]:
+    """Some views' share of the trunk's hull, for :func:`find_trunk`'s ``known``:
+    ``(cameras, slices)`` of those silhouettes (camera -> mask) on
+    :func:`trunk_grid` ``(*grid)``."""
+    names = list(masks)
+    return names, hull_slices(rig, names, list(masks.values()), trunk_grid(*grid))
+
+
 @dataclass(frozen=True)
 class Trunk:
     """The trunk found in the hull.

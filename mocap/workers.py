@@ -67,8 +67,7 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
                 out[a.camera] = rec
             part = None
             if grid is not None:  # these views' share of the trunk's hull
-                part = (list(own), hull.hull_slices(rig, list(own), list(own.values()),
-                                                    hull.trunk_grid(*grid)))
+                part = hull.trunk_share(rig, own, grid)
             conn.send((out, part))
     finally:
         del images, masks
