@@ -10,6 +10,7 @@ detection", 1999): a shadow darkens a surface but keeps its colour.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -87,11 +88,54 @@ class Scratch:
 
     def get(self, key: str, shape: tuple[int, ...], dtype) -> np.ndarray:
         """A C-contiguous array of ``shape`` and ``dtype``, contents undefined."""
-        size = int(np.prod(shape))
+        size = math.prod(shape)
         buf = self._buffers.get(key)
         if buf is None or buf.size < size or buf.dtype != dtype:
             buf = self._buffers[key] = np.empty(size, dtype)
         return buf[:size].reshape(shape)
+
+
+@dataclass(frozen=True)
+class ColourBoxes:
+    """Two colour boxes around each pixel's background colour that decide most pixels
+    of :func:`foreground` with two integer comparisons instead of its floating-point
+    test, with the same result.
+
+    Inside the *inner* box a colour is background: it differs from the background's
+    by so little per channel that neither its colour distortion nor its brightness
+    ratio can have left their bands. Outside the *outer* box it is foreground: no
+    brightness in the band plus a distortion within ``chroma`` reaches it. Both keep a
+    grey level or two of slack against the floating-point test's rounding. Inclusive
+    bounds, (H, W, 3) uint8 each; the inner box lies inside the outer one.
+    """
+
+    inner_low: np.ndarray
+    inner_high: np.ndarray
+    outer_low: np.ndarray
+    outer_high: np.ndarray
+
+    @classmethod
+    def of(cls, bg: Background, params: SilhouetteParams) -> ColourBoxes:
+        b1 = bg.image.astype(np.float64)  # the background colour + 1, as the test has it
+        plate = b1 - 1.0
+        # inner: a difference e per channel of at most t gives |e|^2 <= 3 t^2, and
+        # both the distortion (<= |e|) and the ratio's departure from 1 (<= |e| / |B|)
+        # must stay in their bands with a margin
+        band = min(1.0 - params.dark, params.bright - 1.0)
+        limit = np.minimum(params.chroma**2, (band * np.sqrt(np.sum(b1 * b1, axis=2))) ** 2)
+        t = np.floor(np.sqrt(np.maximum(limit - 2.0, 0.0) / 3.0))[..., None]
+        if band <= 0:  # the background's own colour is foreground: no inner box
+            t = np.full_like(t, -1.0)
+        # outer: a background pixel is alpha B + r with alpha in [dark, bright] and
+        # |r| <= chroma, so each channel of I + 1 lies in [dark B - chroma, bright B + chroma]
+        outer_low = np.clip(np.floor(params.dark * b1 - params.chroma - 2.0), 0, 255)
+        outer_high = np.clip(np.ceil(params.bright * b1 + params.chroma), 0, 255)
+        inner_low = np.maximum(plate - t, outer_low)
+        inner_high = np.minimum(plate + t, outer_high)
+        empty = inner_low > inner_high
+        inner_low[empty], inner_high[empty] = 255, 0  # (inRange then finds nothing)
+        return cls(*(a.astype(np.uint8) for a in (inner_low, inner_high, outer_low,
+                                                    outer_high)))
 
 
 _ONES = np.ones((1, 3), np.float32)
@@ -99,27 +143,61 @@ _ONES = np.ones((1, 3), np.float32)
 
 def foreground(
     image: np.ndarray, bg: Background, params: SilhouetteParams,
-    scratch: Scratch | None = None,
+    scratch: Scratch | None = None, roi: tuple[int, int, int, int] | None = None,
+    boxes: ColourBoxes | None = None,
 ) -> np.ndarray:
     """Raw per-pixel foreground test, no clean-up.
 
     Args:
-        image: (H, W, 3) uint8 BGR.
+        image: (H, W, 3) uint8 BGR, the background's size.
         scratch: work arrays to reuse; the result then lives in it until the next call.
+        roi: ``(x0, y0, x1, y1)`` pixel box to test (default: the whole image).
+        boxes: the background's :class:`ColourBoxes` for ``params``: only the pixels
+            they leave undecided get the floating-point test (the same mask, in about
+            half the time: on studio frames 5-10 % of a box around the person are).
     Returns:
-        (H, W) uint8 mask, 0 or 255.
+        (y1 - y0, x1 - x0) uint8 mask of the box, 0 or 255.
     """
     s = scratch or Scratch()
+    x0, y0, x1, y1 = roi if roi is not None else (0, 0, image.shape[1], image.shape[0])
+    box = np.s_[y0:y1, x0:x1]
+    if boxes is None:
+        return _test(image[box], bg.image[box], bg.inv_norm2[box], params, s, "")
+    h, w = y1 - y0, x1 - x0
+    sub = image[box]
+    inner = cv2.inRange(sub, boxes.inner_low[box], boxes.inner_high[box],
+                        dst=s.get("inner", (h, w), np.uint8))
+    fg = cv2.inRange(sub, boxes.outer_low[box], boxes.outer_high[box],
+                     dst=s.get("fg", (h, w), np.uint8))  # (for now: not surely foreground)
+    undecided = cv2.subtract(fg, inner, dst=inner)  # in the outer box, not the inner
+    cv2.bitwise_not(fg, dst=fg)
+    found = cv2.findNonZero(undecided)
+    if found is not None:
+        xy = found.reshape(-1, 2)
+        at = (xy[:, 1] + y0) * image.shape[1] + (xy[:, 0] + x0)  # in the whole image
+        pixels = np.take(image.reshape(-1, 3), at, axis=0)[None]
+        back = np.take(bg.image.reshape(-1, 3), at, axis=0)[None]
+        inv = np.take(bg.inv_norm2.reshape(-1), at)[None]
+        fg.reshape(-1)[xy[:, 1] * w + xy[:, 0]] = _test(pixels, back, inv, params, s, "u")[0]
+    return fg
+
+
+def _test(image, back, inv_norm2, params, s: Scratch, key: str) -> np.ndarray:
+    """The floating-point test of :func:`foreground` on (h, w, 3) uint8 pixels and
+    their background (h, w, 3) and ``1 / |B|^2`` (h, w), float32; work arrays
+    ``key``-prefixed in ``s``."""
     h, w = image.shape[:2]
-    img, prod = s.get("img", (h, w, 3), np.float32), s.get("prod", (h, w, 3), np.float32)
-    dot, ii = s.get("dot", (h, w), np.float32), s.get("ii", (h, w), np.float32)
-    alpha, chroma2 = s.get("alpha", (h, w), np.float32), s.get("chroma2", (h, w), np.float32)
-    fg, tmp = s.get("fg", (h, w), np.uint8), s.get("tmp", (h, w), np.uint8)
+    img, prod = s.get(key + "img", (h, w, 3), np.float32), s.get(key + "prod", (h, w, 3),
+                                                                  np.float32)
+    dot, ii = s.get(key + "dot", (h, w), np.float32), s.get(key + "ii", (h, w), np.float32)
+    alpha = s.get(key + "alpha", (h, w), np.float32)
+    chroma2 = s.get(key + "chroma2", (h, w), np.float32)
+    fg, tmp = s.get(key + "fg", (h, w), np.uint8), s.get(key + "tmp", (h, w), np.uint8)
     img[...] = image
     cv2.add(img, (1.0, 1.0, 1.0, 0.0), dst=img)  # +1: never divide by zero
-    cv2.transform(cv2.multiply(img, bg.image, dst=prod), _ONES, dst=dot)  # I . B
+    cv2.transform(cv2.multiply(img, back, dst=prod), _ONES, dst=dot)  # I . B
     cv2.transform(cv2.multiply(img, img, dst=prod), _ONES, dst=ii)  # |I|^2
-    cv2.multiply(dot, bg.inv_norm2, dst=alpha)  # brightness ratio
+    cv2.multiply(dot, inv_norm2, dst=alpha)  # brightness ratio
     cv2.subtract(ii, cv2.multiply(dot, alpha, dst=chroma2), dst=chroma2)  # |I - alpha B|^2
     cv2.compare(chroma2, params.chroma**2, cv2.CMP_GT, dst=fg)
     cv2.bitwise_or(fg, cv2.compare(alpha, params.dark, cv2.CMP_LT, dst=tmp), dst=fg)
@@ -133,6 +211,7 @@ def silhouette(
     params: SilhouetteParams | None = None,
     roi: tuple[int, int, int, int] | None = None,
     scratch: Scratch | None = None,
+    boxes: ColourBoxes | None = None,
 ) -> np.ndarray:
     """The person region: foreground test, clean-up, largest connected component.
 
@@ -141,6 +220,8 @@ def silhouette(
         roi: optional ``(x0, y0, x1, y1)`` pixel box to examine; outside it the mask is
             0. :class:`SilhouetteTracker` picks it from the previous frame.
         scratch: work arrays to reuse (see :func:`foreground`).
+        boxes: the background's :class:`ColourBoxes` for ``params`` (faster, the same
+            mask; used when ``params.step`` is 1).
     Returns:
         (H, W) uint8 mask, 255 inside the person; all zero when no region is large
         enough to be a person.
@@ -154,8 +235,11 @@ def silhouette(
     h, w = image.shape[:2]
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
     k = params.step
-    sub_bg = Background(bg.image[y0:y1:k, x0:x1:k], bg.inv_norm2[y0:y1:k, x0:x1:k])
-    fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params, scratch)
+    if k == 1:
+        fg = foreground(image, bg, params, scratch, (x0, y0, x1, y1), boxes)
+    else:
+        sub_bg = Background(bg.image[y0:y1:k, x0:x1:k], bg.inv_norm2[y0:y1:k, x0:x1:k])
+        fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params, scratch)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(max(1, params.open_px // k)))
     fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _kernel(max(3, params.close_px // k | 1)))
     fg = largest_component(fg, params.min_area * h * w / (fg.size * k * k))
@@ -202,6 +286,7 @@ class SilhouetteTracker:
         self.roi: tuple[int, int, int, int] | None = None
         self.box: tuple[int, int, int, int] | None = None  # the last region's bounding box
         self._scratch = Scratch()
+        self._boxes = ColourBoxes.of(bg, self.params)
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         mask = None
@@ -209,7 +294,7 @@ class SilhouetteTracker:
         for _ in range(2):  # the box, then the box grown around what touched its edge
             if roi is None:
                 break
-            mask = silhouette(image, self.bg, self.params, roi, self._scratch)
+            mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes)
             box = bounding_box(mask, roi)
             if box is not None and not _touches(box, roi, image.shape):
                 break
@@ -217,7 +302,8 @@ class SilhouetteTracker:
             roi = None if box is None else _grow(box, 2 * self.margin + 0.3, 2 * self.min_margin,
                                                  image.shape)
         if mask is None:
-            mask = silhouette(image, self.bg, self.params, scratch=self._scratch)
+            mask = silhouette(image, self.bg, self.params, scratch=self._scratch,
+                              boxes=self._boxes)
             box = bounding_box(mask)
         last, self.box = self.box, box
         if box is not None and last is not None:  # where each edge is going

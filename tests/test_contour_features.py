@@ -119,6 +119,39 @@ def test_foreground_reusing_its_work_arrays_gives_the_same_mask():
     np.testing.assert_array_equal(foreground(img, bg, p, scratch), fresh)
 
 
+def test_colour_boxes_decide_pixels_as_the_full_test_does():
+    """The boxes' shortcut gives the full test's mask, pixel for pixel: on backgrounds
+    from black to white and saturated, with shadows, gain changes, noise and colours
+    just either side of every threshold, for default and other settings."""
+    from mocap.silhouette import ColourBoxes, Scratch, SilhouetteParams, foreground
+
+    rng = np.random.default_rng(5)
+    plate = rng.integers(0, 256, (90, 120, 3), dtype=np.uint8)
+    plate[:20] = 0  # black
+    plate[20:30] = 255  # white
+    plate[30:40, :, 0] = 0  # saturated
+    scale = rng.uniform(0.3, 1.4, (90, 120, 1))  # shadows and gain
+    img = plate * scale + rng.normal(0, 12, plate.shape)
+    img[60:, :60] = rng.integers(0, 256, (30, 60, 3))  # anything
+    img = np.clip(img, 0, 255).astype(np.uint8)
+    bg = Background.from_plate(plate)
+    for params in (SilhouetteParams(), SilhouetteParams(chroma=6.0, dark=0.8, bright=1.05),
+                   SilhouetteParams(chroma=40.0, dark=0.2, bright=2.0)):
+        boxes = ColourBoxes.of(bg, params)
+        dense = foreground(img, bg, params)
+        assert 0 < dense.sum() / 255 < dense.size
+        np.testing.assert_array_equal(foreground(img, bg, params, boxes=boxes), dense)
+        roi = (13, 7, 101, 77)
+        np.testing.assert_array_equal(
+            foreground(img, bg, params, Scratch(), roi=roi, boxes=boxes),
+            dense[7:77, 13:101])
+    # the boxes decide most pixels of an image close to its background
+    near = np.clip(plate + rng.normal(0, 2, plate.shape), 0, 255).astype(np.uint8)
+    b = ColourBoxes.of(bg, SilhouetteParams())
+    inner = np.all((near >= b.inner_low) & (near <= b.inner_high), axis=2)
+    assert inner[40:].mean() > 0.9
+
+
 def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
     """A region moving 30 px a frame: from the third frame the box is examined once, it
     reaches ahead of the motion, and the masks are the whole image's."""
