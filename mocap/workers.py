@@ -15,6 +15,7 @@ import multiprocessing as mp
 from collections.abc import Mapping, Sequence
 from multiprocessing import shared_memory
 
+import cv2
 import numpy as np
 
 from mocap import hull
@@ -27,6 +28,8 @@ from mocap.views import ViewAnalyzer, ViewRecord
 
 def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name,
            shape) -> None:
+    cv2.setNumThreads(1)  # the calling process has the other core: OpenCV's own
+    # threads here would only spin beside it (measured: 0.86-1.0 of the time a frame)
     rig, body = Rig.from_dict(rig_dict), Body.from_dict(body_dict)
     index = {c.name: i for i, c in enumerate(rig)}
     shm_in = shared_memory.SharedMemory(name=in_name)
