@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mocap.fusion import UP
-from mocap.rig import Rig, closest_point_midpoint
+from mocap.rig import Rig, closest_point_midpoint, cross
 
 
 def in_reach(points: np.ndarray, reach: tuple | None) -> np.ndarray:
@@ -365,7 +365,7 @@ def consensus_pair(
         gap = float(np.asarray(side) @ d)
         # the facing's error moves the lateral gap in proportion to how far apart the
         # two are front to back: a fore-aft pair's order says less
-        ahead = abs(float(np.cross(side, UP) @ d))
+        ahead = abs(float(cross(np.asarray(side, np.float64), UP) @ d))
         scale = side_scale + side_slope * ahead
         return side_bonus * float(np.clip(gap / scale, -1.0, 1.0))
 

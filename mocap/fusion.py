@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.body import Body
-from mocap.rig import Camera, Rig
+from mocap.rig import Camera, Rig, cross
 from mocap.views import ViewRecord
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -40,7 +40,7 @@ def horizontal(v: np.ndarray) -> np.ndarray:
 
 def left_of(facing: np.ndarray) -> np.ndarray:
     """The subject's left, (3,) unit, for a horizontal facing direction (Z up)."""
-    return horizontal(np.cross(UP, facing))
+    return horizontal(cross(UP, facing))
 
 
 def select_views(rig: Rig, position: np.ndarray, facing: np.ndarray, available) -> ViewChoice:
@@ -91,7 +91,7 @@ def facing_from_top(
     shoulder_line = horizontal(b - a)
     if not np.all(np.isfinite(shoulder_line)):
         return None
-    f = horizontal(np.cross(shoulder_line, UP))
+    f = horizontal(cross(shoulder_line, UP))
     return f if f @ previous >= 0 else -f
 
 

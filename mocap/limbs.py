@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mocap.rig import cross
+
 
 @dataclass(frozen=True)
 class LimbCircle:
@@ -81,7 +83,7 @@ def limb_circle(root: np.ndarray, tip: np.ndarray, l1: float, l2: float) -> Limb
         x = np.array([1.0, 0.0, 0.0])
         v = x - (x @ axis) * axis
     v /= np.linalg.norm(v)
-    u = np.cross(v, axis)
+    u = cross(v, axis)
     return LimbCircle(center=center, radius=r, u=u, v=v, axis=axis)
 
 

@@ -513,6 +513,13 @@ class Rig:
         return pts, reprojection_rms(projected, observed)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product of two (3,) vectors, the same as ``np.cross`` (whose
+    generality costs 15 times as long on one pair; the fusion takes a dozen a frame)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def closest_point_midpoint(
     o1: np.ndarray, d1: np.ndarray, o2: np.ndarray, d2: np.ndarray
 ) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 from mocap import consensus, fusion
 from mocap.body import Body
 from mocap.hull import Trunk
-from mocap.rig import Camera, Rig
+from mocap.rig import Camera, Rig, cross
 from mocap.views import ViewRecord
 
 TRUNK_LANDMARKS = ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip")
@@ -32,7 +32,7 @@ def hull_facing(fit: Trunk, current: np.ndarray, flat_below: float) -> np.ndarra
     """The facing across the hull's shoulder line (its sign the one nearer ``current``),
     blended into ``current`` in proportion to how flat the trunk is: not at all below
     ``flat_below``, fully from ``flat_below + 0.3``."""
-    f = fusion.horizontal(np.cross(fit.across, fusion.UP))
+    f = fusion.horizontal(cross(fit.across, fusion.UP))
     if not np.all(np.isfinite(f)):
         return current
     f = f if f @ current >= 0 else -f
