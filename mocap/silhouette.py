@@ -291,7 +291,7 @@ class SilhouetteTracker:
     def __call__(self, image: np.ndarray) -> np.ndarray:
         mask = None
         roi = self.roi
-        for _ in range(2):  # the box, then the box grown around what touched its edge
+        for _ in range(2):  # the box, then the box moved out where the region touched it
             if roi is None:
                 break
             mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes)
@@ -299,8 +299,8 @@ class SilhouetteTracker:
             if box is not None and not _touches(box, roi, image.shape):
                 break
             mask = None
-            roi = None if box is None else _grow(box, 2 * self.margin + 0.3, 2 * self.min_margin,
-                                                 image.shape)
+            roi = None if box is None else _extend(roi, box, 2 * self.margin + 0.3,
+                                                   2 * self.min_margin, image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params, scratch=self._scratch,
                               boxes=self._boxes)
@@ -320,6 +320,17 @@ def _grow(box, margin, min_margin, shape):
     my = max(min_margin, int(margin * (y1 - y0)))
     h, w = shape[:2]
     return max(0, x0 - mx), max(0, y0 - my), min(w, x1 + mx), min(h, y1 + my)
+
+
+def _extend(roi, box, margin, min_margin, shape):
+    """``roi`` moved out by ``margin`` of ``box``'s size (at least ``min_margin``
+    pixels) on each side where ``box`` touches it."""
+    mx = max(min_margin, int(margin * (box[2] - box[0])))
+    my = max(min_margin, int(margin * (box[3] - box[1])))
+    h, w = shape[:2]
+    x0, y0, x1, y1 = roi
+    return (max(0, x0 - mx) if box[0] <= x0 else x0, max(0, y0 - my) if box[1] <= y0 else y0,
+            min(w, x1 + mx) if box[2] >= x1 else x1, min(h, y1 + my) if box[3] >= y1 else y1)
 
 
 def _touches(box, roi, shape) -> bool:

@@ -152,6 +152,33 @@ def test_colour_boxes_decide_pixels_as_the_full_test_does():
     assert inner[40:].mean() > 0.9
 
 
+def test_silhouette_tracker_moves_out_only_the_side_a_region_touched(monkeypatch):
+    """A region that jumps right past its box: the second look extends the box to the
+    right only, and finds the whole image's mask."""
+    import mocap.silhouette as sil
+
+    rois = []
+    whole = sil.silhouette
+    monkeypatch.setattr(sil, "silhouette",
+                        lambda *a, **k: rois.append(a[3] if len(a) > 3 else k.get("roi"))
+                        or whole(*a, **k))
+    plate = np.full((240, 320, 3), (90, 140, 170), np.uint8)
+    bg = Background.from_plate(plate)
+    tracker = SilhouetteTracker(bg)
+    img = plate.copy()
+    img[60:180, 40:80] = (30, 200, 60)
+    tracker(img), tracker(img)
+    img = plate.copy()
+    img[60:180, 40:80] = (30, 200, 60)
+    img[100:120, 80:120] = (30, 200, 60)  # an arm swung out to the right
+    rois.clear()
+    mask = tracker(img)
+    assert len(rois) == 2 and rois[0] is not None and rois[1] is not None
+    (a0, b0, a1, b1), (c0, d0, c1, d1) = rois
+    assert (c0, d0, d1) == (a0, b0, b1) and c1 > a1
+    np.testing.assert_array_equal(mask, whole(img, bg))
+
+
 def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
     """A region moving 30 px a frame: from the third frame the box is examined once, it
     reaches ahead of the motion, and the masks are the whole image's."""
