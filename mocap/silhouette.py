@@ -153,8 +153,9 @@ def foreground(
         scratch: work arrays to reuse; the result then lives in it until the next call.
         roi: ``(x0, y0, x1, y1)`` pixel box to test (default: the whole image).
         boxes: the background's :class:`ColourBoxes` for ``params``: only the pixels
-            they leave undecided get the floating-point test (the same mask, in about
-            half the time: on studio frames 5-10 % of a box around the person are).
+            they leave undecided get the floating-point test (the same mask; on studio
+            frames 5-10 % of a box around the person are left; measured in the engine
+            11.4 against 13.2 ns a pixel, 0.43 against 0.6 ms a view with warm caches).
     Returns:
         (y1 - y0, x1 - x0) uint8 mask of the box, 0 or 255.
     """
