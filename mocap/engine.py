@@ -213,6 +213,12 @@ class Engine:
         trunk's hull grid (where the last torso was), which :meth:`fuse` then needs
         only to combine.
         """
+        for cam in self.rig:
+            img = frames.get(cam.name)
+            if img is not None and (img.dtype != np.uint8 or img.shape != (*cam.size[::-1], 3)):
+                raise ValueError(f"Engine: frame of camera '{cam.name}': expected a "
+                                 f"({cam.size[1]}, {cam.size[0]}, 3) uint8 BGR image, got "
+                                 f"{img.dtype} of shape {img.shape}")
         hints = self._hints()
         self._hull_part, self._hull_time = None, 0.0
         start = self._trunk_start() if self.params.trunk == "hull" else None

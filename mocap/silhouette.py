@@ -228,6 +228,9 @@ def silhouette(
         enough to be a person.
     """
     params = params or SilhouetteParams()
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"silhouette: expected an (H, W, 3) uint8 BGR image, got "
+                         f"{image.dtype} of shape {image.shape}")
     if image.shape[:2] != bg.image.shape[:2]:
         raise ValueError(
             f"silhouette: image of size {image.shape[1]}x{image.shape[0]} does not match "

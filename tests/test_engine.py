@@ -159,3 +159,17 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
         assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
         worker = two._worker
     assert two._worker is None and worker._proc is None
+
+
+def test_a_frame_of_the_wrong_kind_is_refused_naming_its_camera():
+    rig, body = Rig.load("configs/studio.yaml"), Body.default()
+    w, h = rig.cameras[0].size
+    plates = {c.name: np.full((h, w, 3), 120, np.uint8) for c in rig}
+    engine = Engine(rig, body, plates)
+    for bad in (np.full((h, w, 3), 120.0), np.full((h, w), 120, np.uint8),
+                np.full((h // 2, w, 3), 120, np.uint8)):
+        frames = {k: v.copy() for k, v in plates.items()}
+        frames["h2"] = bad
+        with pytest.raises(ValueError, match=r"camera 'h2'.*uint8"):
+            engine.process(frames)
+    assert np.isnan(engine.process(plates).positions).all()  # the engine still works
