@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mocap.fusion import UP
-from mocap.rig import Rig, closest_point_midpoint, cross
+from mocap.geometry import closest_point_midpoint, cross
+from mocap.rig import Rig
 
 
 def in_reach(points: np.ndarray, reach: tuple | None) -> np.ndarray:

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap.body import Body
-from mocap.rig import Camera, Rig, cross
+from mocap.geometry import cross
+from mocap.rig import Camera, Rig
 from mocap.views import ViewRecord
 
 UP = np.array([0.0, 0.0, 1.0])

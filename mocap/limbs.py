@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.rig import cross
+from mocap.geometry import cross
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,9 @@ import numpy as np
 
 from mocap import consensus, fusion
 from mocap.body import Body
+from mocap.geometry import cross
 from mocap.hull import Trunk
-from mocap.rig import Camera, Rig, cross
+from mocap.rig import Camera, Rig
 from mocap.views import ViewRecord
 
 TRUNK_LANDMARKS = ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip")

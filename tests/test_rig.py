@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import yaml
 
-from mocap.rig import Camera, Rig, RigError, closest_point_midpoint
+from mocap.geometry import closest_point_midpoint
+from mocap.rig import Camera, Rig, RigError
 
 
 def random_rig(rng: np.random.Generator, n: int = 5, distort: bool = True) -> Rig:
