@@ -113,7 +113,6 @@ class Engine:
         missing = [c.name for c in rig if c.name not in backgrounds]
         if missing:
             raise ValueError(f"Engine: no background image for cameras {missing}")
-        self.analyzers = {}
         for cam in rig:
             bg = backgrounds[cam.name]
             if bg.shape[:2] != (cam.size[1], cam.size[0]):
@@ -121,14 +120,17 @@ class Engine:
                     f"Engine: background of camera '{cam.name}' is {bg.shape[1]}x"
                     f"{bg.shape[0]}, the rig says size {cam.size[0]}x{cam.size[1]}"
                 )
-            self.analyzers[cam.name] = ViewAnalyzer(
-                cam.name, cam.role, Background.from_plate(bg), silhouette_params
-            )
         sides = rig.by_role("side")
         if len(sides) < 2:
             raise ValueError("Engine: the rig needs at least two side cameras")
         tops = rig.by_role("top")
         self.top = tops[0] if tops else None
+        # the analysis process's cameras (see below) are analysed there only
+        theirs = child_share(sides, self.top) if self.params.processes > 1 else []
+        self.analyzers = {
+            cam.name: ViewAnalyzer(cam.name, cam.role, Background.from_plate(
+                backgrounds[cam.name]), silhouette_params)
+            for cam in rig if cam.name not in theirs}
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = fusion.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
@@ -147,12 +149,8 @@ class Engine:
         self._pool = (ThreadPoolExecutor(self.params.threads)
                       if self.params.threads > 1 and self.params.processes == 1 else None)
         # ... or half the cameras in a child process (the lock does not bind it)
-        self._worker = None
-        if self.params.processes > 1:
-            mine = child_share(sides, self.top)
-            self._worker = ViewWorker(rig, body, mine, backgrounds, silhouette_params)
-            for name in mine:
-                del self.analyzers[name]
+        self._worker = (ViewWorker(rig, body, theirs, backgrounds, silhouette_params)
+                        if theirs else None)
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""

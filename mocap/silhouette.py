@@ -95,6 +95,9 @@ class Scratch:
         return buf[:size].reshape(shape)
 
 
+_ONES = np.ones((1, 3), np.float32)
+
+
 @dataclass(frozen=True)
 class ColourBoxes:
     """Two colour boxes around each pixel's background colour that decide most pixels
@@ -116,29 +119,30 @@ class ColourBoxes:
 
     @classmethod
     def of(cls, bg: Background, params: SilhouetteParams) -> ColourBoxes:
-        b1 = bg.image.astype(np.float64)  # the background colour + 1, as the test has it
-        plate = b1 - 1.0
+        plate = (bg.image - 1.0).astype(np.uint8)  # the test adds 1 to both colours
+        level = np.arange(256, dtype=np.float64) + 1.0  # a channel's B, per plate value
+        # outer: a background pixel is alpha B + r with alpha in [dark, bright] and
+        # |r| <= chroma, so each channel of I + 1 lies in [dark B - chroma, bright B + chroma]
+        # (per channel a function of its plate value: tables)
+        outer_low = np.clip(np.floor(params.dark * level - params.chroma - 2.0), 0, 255)
+        outer_high = np.clip(np.ceil(params.bright * level + params.chroma), 0, 255)
+        outer_low = outer_low.astype(np.int16)[plate]
+        outer_high = outer_high.astype(np.int16)[plate]
         # inner: a difference e per channel of at most t gives |e|^2 <= 3 t^2, and
         # both the distortion (<= |e|) and the ratio's departure from 1 (<= |e| / |B|)
         # must stay in their bands with a margin
         band = min(1.0 - params.dark, params.bright - 1.0)
-        limit = np.minimum(params.chroma**2, (band * np.sqrt(np.sum(b1 * b1, axis=2))) ** 2)
-        t = np.floor(np.sqrt(np.maximum(limit - 2.0, 0.0) / 3.0))[..., None]
+        norm2 = cv2.transform(bg.image * bg.image, _ONES).astype(np.float64)  # |B|^2, exact
+        limit = np.minimum(params.chroma**2, (band * np.sqrt(norm2)) ** 2)
+        t = np.floor(np.sqrt(np.maximum(limit - 2.0, 0.0) / 3.0)).astype(np.int16)[..., None]
         if band <= 0:  # the background's own colour is foreground: no inner box
-            t = np.full_like(t, -1.0)
-        # outer: a background pixel is alpha B + r with alpha in [dark, bright] and
-        # |r| <= chroma, so each channel of I + 1 lies in [dark B - chroma, bright B + chroma]
-        outer_low = np.clip(np.floor(params.dark * b1 - params.chroma - 2.0), 0, 255)
-        outer_high = np.clip(np.ceil(params.bright * b1 + params.chroma), 0, 255)
+            t = np.full_like(t, -1)
         inner_low = np.maximum(plate - t, outer_low)
         inner_high = np.minimum(plate + t, outer_high)
         empty = inner_low > inner_high
         inner_low[empty], inner_high[empty] = 255, 0  # (inRange then finds nothing)
         return cls(*(a.astype(np.uint8) for a in (inner_low, inner_high, outer_low,
                                                     outer_high)))
-
-
-_ONES = np.ones((1, 3), np.float32)
 
 
 def foreground(
@@ -273,10 +277,10 @@ class SilhouetteTracker:
     The box is the previous region's bounding box, each edge also moved on as far as
     it moved since the frame before (constant velocity: a limb swung out keeps going),
     grown by ``margin`` of its size (and at least ``min_margin`` pixels); when the new
-    region touches the box's edge, a box grown around it is examined, and when that
-    fails too, or nothing is found, the whole image. The result is the same as
-    :func:`silhouette` on the whole image (to a few pixels in a thousand frames where
-    the clean-up meets the box's edge), several times faster.
+    region touches the box's edge, the box moved out on the sides it touched is
+    examined, and when that fails too, or nothing is found, the whole image. The
+    result is the same as :func:`silhouette` on the whole image (to a few pixels in a
+    thousand frames where the clean-up meets the box's edge), several times faster.
     """
 
     def __init__(
