@@ -49,6 +49,7 @@ def extreme_pixel(mask: np.ndarray, near: np.ndarray, direction: np.ndarray,
     along = np.where(inside, d @ direction, -np.inf)
     return pts[int(np.argmax(along))]
 
+
 def toe_tip(rig: Rig, masks: dict[str, np.ndarray], point: np.ndarray, forward: np.ndarray,
             cams, radius: float = 10.0, min_px: float = 8.0) -> np.ndarray | None:
     """A foot point (3,) moved to the toe tip: in each of ``cams`` whose image shows the
