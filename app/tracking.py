@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -53,8 +54,9 @@ def run_take(
 
         frames_iter = tqdm(frames_iter, total=take.frame_count, unit="frame",
                            desc=Path(take.dir).name)
-    for i, frames in enumerate(frames_iter):
-        if limit is not None and i >= limit:
-            break
-        pose = engine.process(frames, t=i / take.rig.fps)
+    if limit is not None:
+        frames_iter = itertools.islice(frames_iter, limit)
+    # a sequence: the engine segments the next frame set while it fuses this one
+    for i, (frames, pose) in enumerate(engine.track(frames_iter)):
+        pose.t = i / take.rig.fps
         yield frames, pose, engine.diagnostics

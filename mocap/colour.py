@@ -51,20 +51,14 @@ def skin_mask(image: np.ndarray, region: np.ndarray, box, params: SkinParams) ->
     return out
 
 
-def hand_candidates(
-    skin: np.ndarray,
-    head: np.ndarray | None,
-    height_px: float,
-    params: SkinParams,
-    box: tuple[int, int, int, int] | None = None,
-) -> np.ndarray:
-    """Hand-tip candidates from skin blobs, (2K, 2) float64 pixels.
+def skin_blobs(
+    skin: np.ndarray, params: SkinParams, box: tuple[int, int, int, int] | None = None
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The skin blobs of at least ``params.min_area`` pixels (their outline's area):
+    per blob, its outline (P, 2) float64 pixels and both ends of its long axis (2, 2),
+    found on the outline: a region's extremes along any direction lie on its boundary.
 
     ``box``: ``(x0, y0, x1, y1)`` outside which ``skin`` is empty (only it is traced).
-    Each blob of at least ``params.min_area`` pixels (its outline's area) away from the
-    head gives both ends of its long axis (rows 2k and 2k + 1), found on the blob's
-    outline: a region's extremes along any direction, and its nearest point to the
-    head, lie on its boundary.
     """
     if box is not None:  # only the box holds skin: trace there (a pixel's margin kept,
         # as the tracer leaves an image's edge row out)
@@ -76,19 +70,46 @@ def hand_candidates(
     else:
         contours, _ = cv2.findContours(skin, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     out = []
-    has_head = head is not None and bool(np.all(np.isfinite(head)))
     for c in contours:
         m = cv2.moments(c)
         if m["m00"] < params.min_area:
             continue
         pts = c.reshape(-1, 2).astype(np.float64)
-        if has_head and np.min(np.hypot(*(pts - head).T)) < params.head_radius * height_px:
-            continue
         # the long axis from the region's second moments
         angle = 0.5 * np.arctan2(2.0 * m["mu11"], m["mu20"] - m["mu02"])
         proj = pts @ np.array([np.cos(angle), np.sin(angle)])
         # both ends: which one is the tip (the other the shoulder or elbow end) is
         # decided in 3D, where a hand tip cannot lie at its shoulder
-        out.append(pts[np.argmin(proj)])
-        out.append(pts[np.argmax(proj)])
-    return np.array(out).reshape(-1, 2)
+        out.append((pts, np.stack([pts[np.argmin(proj)], pts[np.argmax(proj)]])))
+    return out
+
+
+def blob_ends(
+    blobs: list[tuple[np.ndarray, np.ndarray]],
+    head: np.ndarray | None,
+    height_px: float,
+    params: SkinParams,
+) -> np.ndarray:
+    """Hand-tip candidates, (2K, 2) float64 pixels: both ends of each of
+    :func:`skin_blobs`' blobs (rows 2k and 2k + 1) that does not reach within
+    ``params.head_radius`` of the region's height of the head (the face and neck)."""
+    out = []
+    has_head = head is not None and bool(np.all(np.isfinite(head)))
+    for pts, ends in blobs:
+        if has_head and np.min(np.hypot(*(pts - head).T)) < params.head_radius * height_px:
+            continue
+        out.append(ends)
+    return np.concatenate(out) if out else np.zeros((0, 2))
+
+
+def hand_candidates(
+    skin: np.ndarray,
+    head: np.ndarray | None,
+    height_px: float,
+    params: SkinParams,
+    box: tuple[int, int, int, int] | None = None,
+) -> np.ndarray:
+    """Hand-tip candidates from skin blobs, (2K, 2) float64 pixels: :func:`blob_ends`
+    of :func:`skin_blobs` (the views split the two: the blobs need no hints, the
+    head does)."""
+    return blob_ends(skin_blobs(skin, params, box), head, height_px, params)

@@ -16,6 +16,10 @@
    their circles, :mod:`mocap.limbs`), the legs in the analysis process when there is
    one (:mod:`mocap.workers`).
 
+Over a sequence, :meth:`Engine.track` gives the same poses faster: with the analysis
+process, that process segments the next frame set (step 1 without the hints) while
+this one labels and fuses the current one (:class:`mocap.workers.SegmentWorker`).
+
 Settings are :class:`mocap.params.EngineParams`. The engine sees only images, the rig
 and the body file. State across frames: the
 analyzers' previous contour positions, the previous pose and its velocity, the facing
@@ -25,6 +29,7 @@ direction and which feet were lost.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -42,7 +47,7 @@ from mocap.pose import J as JI
 from mocap.rig import Rig
 from mocap.silhouette import Background, SilhouetteParams
 from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewAnalyzer, ViewRecord
-from mocap.workers import ViewWorker
+from mocap.workers import SegmentWorker, ViewWorker
 
 
 @dataclass
@@ -151,6 +156,9 @@ class Engine:
         # ... or half the cameras in a child process (the lock does not bind it)
         self._worker = (ViewWorker(rig, body, theirs, backgrounds, silhouette_params)
                         if theirs else None)
+        # ... or, for a sequence (track), every camera's segmenting there, a frame ahead
+        self._segmenter: SegmentWorker | None = None
+        self._plates, self._silhouette_params = backgrounds, silhouette_params
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
@@ -167,6 +175,9 @@ class Engine:
         if self._worker is not None:
             self._worker.close()
             self._worker = None
+        if self._segmenter is not None:
+            self._segmenter.close()
+            self._segmenter = None
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
@@ -202,6 +213,14 @@ class Engine:
             return None
         return mid_hip + self.body.shoulder_height * fusion.UP
 
+    def _check_frames(self, frames: dict[str, np.ndarray | None]) -> None:
+        for cam in self.rig:
+            img = frames.get(cam.name)
+            if img is not None and (img.dtype != np.uint8 or img.shape != (*cam.size[::-1], 3)):
+                raise ValueError(f"Engine: frame of camera '{cam.name}': expected a "
+                                 f"({cam.size[1]}, {cam.size[0]}, 3) uint8 BGR image, got "
+                                 f"{img.dtype} of shape {img.shape}")
+
     def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:
         """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set.
 
@@ -211,12 +230,10 @@ class Engine:
         trunk's hull grid (where the last torso was), which :meth:`fuse` then needs
         only to combine.
         """
-        for cam in self.rig:
-            img = frames.get(cam.name)
-            if img is not None and (img.dtype != np.uint8 or img.shape != (*cam.size[::-1], 3)):
-                raise ValueError(f"Engine: frame of camera '{cam.name}': expected a "
-                                 f"({cam.size[1]}, {cam.size[0]}, 3) uint8 BGR image, got "
-                                 f"{img.dtype} of shape {img.shape}")
+        self._check_frames(frames)
+        if self._segmenter is not None:
+            self._segmenter.submit(frames)
+            return self._segmented(None)
         hints = self._hints()
         self._hull_part, self._hull_time = None, 0.0
         start = self._trunk_start() if self.params.trunk == "hull" else None
@@ -245,6 +262,73 @@ class Engine:
             self._hull_part = (start, {n: out[n].mask for n in part[0] + their_part[0]},
                                part[1] & their_part[1])
         return {c.name: out[c.name] for c in self.rig if c.name in out}
+
+    def _segmented(self, following: dict[str, np.ndarray | None] | None
+                   ) -> dict[str, ViewRecord]:
+        """:meth:`analyze` with the segmenting process: collect the frame set it was
+        handed, hand it ``following`` (the next frame set, if any, to segment while
+        this one is labelled and fused), have it sample these silhouettes on the
+        trunk's grid, and label the records here with the hints."""
+        seg = self._segmenter
+        records = seg.collect()
+        hints = self._hints()
+        self._hull_part, self._hull_time = None, 0.0
+        start = self._trunk_start() if self.params.trunk == "hull" else None
+        if start is not None:
+            seg.submit_share([n for n, r in records.items() if r.found],
+                             (start, self._trunk_radius()))
+        if following is not None:
+            seg.submit(following)
+        for name, rec in records.items():
+            self.analyzers[name].label(rec, hints.get(name))
+        if start is not None:
+            names, slices = seg.collect_share()
+            self._hull_part = (start, {n: records[n].mask for n in names}, slices)
+        return {c.name: records[c.name] for c in self.rig if c.name in records}
+
+    def track(self, frame_sets: Iterable[dict[str, np.ndarray | None]]
+              ) -> Iterator[tuple[dict[str, np.ndarray | None], Pose]]:
+        """Poses of a sequence of frame sets: yields ``(frames, pose)`` per frame set,
+        ``self.diagnostics`` describing the pose while it is yielded.
+
+        The poses are :meth:`process`'s, frame by frame. With the analysis process
+        (``processes=2``), that process segments every view of the next frame set
+        (silhouette, contour, maxima, skin blobs: the half of the analysis that needs
+        no hints) while this one labels and fuses the current one, so a sequence goes
+        faster than frame sets one at a time; from the first call on, :meth:`process`
+        uses that process too (an engine that already processed frames one at a time
+        goes on with fresh silhouette trackers). The frame sets are read one ahead.
+        """
+        if self.params.processes == 1:
+            for frames in frame_sets:
+                yield frames, self.process(frames)
+            return
+        if self._segmenter is None:
+            if self._worker is not None:
+                self._worker.close()
+                self._worker = None
+            self._segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params)
+            for cam in self.rig:  # the labelling half of the others' analysis is here
+                if cam.name not in self.analyzers:
+                    self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)
+        sets = iter(frame_sets)
+        frames = next(sets, None)
+        if frames is None:
+            return
+        self._check_frames(frames)
+        self._segmenter.submit(frames)
+        while frames is not None:
+            following, refused = next(sets, None), None
+            if following is not None:
+                try:
+                    self._check_frames(following)
+                except ValueError as e:  # this frame set's pose first, then the error
+                    following, refused = None, e
+            pose = self.fuse(self._segmented(following))
+            yield frames, pose
+            if refused is not None:
+                raise refused
+            frames = following
 
     def _trunk_radius(self) -> float:
         return self.params.trunk_radius * self.body.shoulder_height

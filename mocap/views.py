@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap.colour import SkinParams, hand_candidates, skin_mask
+from mocap.colour import SkinParams, blob_ends, skin_blobs, skin_mask
 from mocap.contour import (
     Contour,
     circular_smooth,
@@ -53,6 +53,9 @@ class ViewRecord:
         colour_hands: (2K, 2) float64 both ends of each skin-coloured blob (hand-tip
             candidates): rows 2k and 2k + 1 are the ends of blob k.
         core: (H, W) uint8 top camera's region without arms (for pictures), or None.
+        maxima_index: (M,) the maxima's indices into ``contour``.
+        skin_blobs: between :meth:`ViewAnalyzer.segment` and :meth:`ViewAnalyzer.label`
+            only: the skin blobs' outlines and long-axis ends (then None).
     """
 
     camera: str
@@ -71,6 +74,8 @@ class ViewRecord:
     contour: np.ndarray | None = None
     core: np.ndarray | None = None
     colour_hands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    maxima_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.intp))
+    skin_blobs: list | None = None
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -138,25 +143,40 @@ class ViewAnalyzer:
 
     ``analyze(image, hints)`` returns a :class:`ViewRecord`. ``hints`` maps feature
     names to expected pixels (or None); without hints, features follow the previous
-    frame's contour positions (the paper's tracking).
+    frame's contour positions (the paper's tracking). The two halves can run apart:
+    :meth:`segment` needs only the image (and keeps the silhouette tracker's state),
+    :meth:`label` the hints (and keeps the features' contour positions); an analyzer
+    built without a background only labels.
     """
 
     def __init__(
         self,
         camera: str,
         role: str,
-        background: Background,
+        background: Background | None,
         silhouette_params: SilhouetteParams | None = None,
         contour_params: ContourParams | None = None,
     ) -> None:
         self.camera = camera
         self.role = role
-        self.silhouettes = SilhouetteTracker(background, silhouette_params)
+        self.silhouettes = (SilhouetteTracker(background, silhouette_params)
+                            if background is not None else None)
         self.params = contour_params or ContourParams()
         self.skin = SkinParams()
         self.previous: dict[str, float] = {}  # feature -> contour position in [0, 1)
 
     def analyze(self, image: np.ndarray, hints: dict[str, np.ndarray] | None = None) -> ViewRecord:
+        """The whole analysis of one image: :meth:`label` of :meth:`segment`."""
+        return self.label(self.segment(image), hints)
+
+    def segment(self, image: np.ndarray) -> ViewRecord:
+        """The half of the analysis that needs no hints (so it can run ahead of the
+        fusion): silhouette, contour, its maxima, the top view's arm-free region and
+        axis, the skin blobs. A record without features yet; :meth:`label` finishes it.
+        """
+        if self.silhouettes is None:
+            raise RuntimeError(f"ViewAnalyzer '{self.camera}': built without a background, "
+                               "it can only label records segmented elsewhere")
         t0 = time.perf_counter()
         mask = self.silhouettes(image)
         rec = ViewRecord(camera=self.camera, role=self.role, mask=mask)
@@ -166,7 +186,6 @@ class ViewAnalyzer:
         t2 = time.perf_counter()
         rec.timings = {"silhouette": t1 - t0, "contour": t2 - t1}
         if contour is None or len(contour) < 40:
-            self.previous = {}
             return rec
         rec.found = True
         rec.centroid, rec.start, rec.area = contour.centroid, contour.start, contour.area
@@ -183,12 +202,26 @@ class ViewAnalyzer:
                 rec.core_centroid, rec.axis = g + [x0, y0], axis
                 rec.elongation = elongation
             idx = curvature_maxima(contour, self.params)
-            names = TOP_FEATURES
         else:
             idx = lv_maxima(contour, self.params)
-            names = SIDE_FEATURES
-        rec.maxima = contour.points[idx]
-        assigned = self._assign(contour, idx, names, hints or {})
+        rec.maxima, rec.maxima_index = contour.points[idx], idx
+        # skin-coloured blobs: a hand off the contour (in front of the body) shows by its
+        # colour; a forearm's blob tells its hand end from its elbow end
+        rec.skin_blobs = skin_blobs(skin_mask(image, mask, box, self.skin), self.skin, box)
+        rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t2
+        return rec
+
+    def label(self, rec: ViewRecord, hints: dict[str, np.ndarray] | None = None) -> ViewRecord:
+        """Finish a :meth:`segment` record: label the maxima as features (by the hints,
+        else the previous frame's contour positions) and choose the skin blobs' hand
+        ends away from the head. Updates the tracked positions; returns ``rec``."""
+        if not rec.found:
+            self.previous = {}
+            return rec
+        t0 = time.perf_counter()
+        contour = Contour(rec.contour, rec.centroid, rec.start, rec.area)
+        names = TOP_FEATURES if self.role == "top" else SIDE_FEATURES
+        assigned = self._assign(contour, rec.maxima_index, names, hints or {})
         for name in names:
             if name in assigned:
                 rec.features[name] = contour.points[assigned[name]].copy()
@@ -196,13 +229,12 @@ class ViewAnalyzer:
                 rec.hidden.append(name)
         n = len(contour)
         self.previous = {k: v / n for k, v in assigned.items()}
-        # skin-coloured blobs: a hand off the contour (in front of the body) shows by its
-        # colour; a forearm's blob tells its hand end from its elbow end
-        skin = skin_mask(image, mask, box, self.skin)
         height = float(np.ptp(contour.points[:, 1]))
-        rec.colour_hands = hand_candidates(skin, rec.features.get("head"), height, self.skin,
-                                           box)
-        rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t2
+        rec.colour_hands = blob_ends(rec.skin_blobs, rec.features.get("head"), height,
+                                     self.skin)
+        rec.skin_blobs = None
+        key = "top" if self.role == "top" else "features"
+        rec.timings[key] = rec.timings.get(key, 0.0) + time.perf_counter() - t0
         return rec
 
     def _assign(self, contour: Contour, idx: np.ndarray, names, hints) -> dict[str, int]:

@@ -7,6 +7,11 @@ cameras in a spawned child while the engine analyses the others. Images go in an
 silhouettes (and the top view's arm-free region) come back through shared memory; the
 small 2D records through a pipe. The
 records are the same as the in-process analysis gives, bit for bit.
+
+:class:`SegmentWorker` is the other way to share the work, for a sequence of frame
+sets (:meth:`mocap.engine.Engine.track`): its child runs the hint-free half of every
+camera's analysis (:meth:`~mocap.views.ViewAnalyzer.segment`) on the next frame set
+while the calling process labels and fuses this one.
 """
 
 from __future__ import annotations
@@ -26,16 +31,23 @@ from mocap.silhouette import Background, SilhouetteParams
 from mocap.views import ViewAnalyzer, ViewRecord
 
 
+def _attach(in_name: str, out_name: str, k: int, n: int, shape):
+    """In a child: the blocks of :class:`_ChildWork` and their arrays: ``k`` images in,
+    ``n`` silhouettes and a top view's arm-free region out."""
+    shm_in = shared_memory.SharedMemory(name=in_name)
+    shm_out = shared_memory.SharedMemory(name=out_name)
+    return (shm_in, shm_out, np.ndarray((k, *shape, 3), np.uint8, buffer=shm_in.buf),
+            np.ndarray((n + 1, *shape), np.uint8, buffer=shm_out.buf))
+
+
 def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name,
            shape) -> None:
     cv2.setNumThreads(1)  # the calling process has the other core: OpenCV's own
     # threads here would only spin beside it (measured: 0.86-1.0 of the time a frame)
     rig, body = Rig.from_dict(rig_dict), Body.from_dict(body_dict)
     index = {c.name: i for i, c in enumerate(rig)}
-    shm_in = shared_memory.SharedMemory(name=in_name)
-    shm_out = shared_memory.SharedMemory(name=out_name)
-    images = np.ndarray((len(cameras), *shape, 3), np.uint8, buffer=shm_in.buf)
-    masks = np.ndarray((len(rig) + 1, *shape), np.uint8, buffer=shm_out.buf)  # + a core
+    shm_in, shm_out, images, masks = _attach(in_name, out_name, len(cameras), len(rig),
+                                             shape)
     analyzers = [ViewAnalyzer(name, role, Background.from_plate(plate), params)
                  for (name, role), plate in zip(cameras, plates, strict=True)]
     conn.send("ready")
@@ -79,7 +91,172 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
         conn.close()
 
 
-class ViewWorker:
+def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> None:
+    cv2.setNumThreads(1)  # as in _child
+    rig = Rig.from_dict(rig_dict)
+    shm_in, shm_out, images, masks = _attach(in_name, out_name, len(rig), len(rig), shape)
+    analyzers = [ViewAnalyzer(c.name, c.role, Background.from_plate(plate), params)
+                 for c, plate in zip(rig, plates, strict=True)]
+    conn.send("ready")
+    try:
+        while True:
+            msg = conn.recv()
+            if msg is None:
+                break
+            if msg[0] == "share":  # the last frame set's masks on the trunk's grid
+                _, names, grid = msg
+                index = {c.name: i for i, c in enumerate(rig)}
+                conn.send(hull.trunk_share(rig, {n: masks[index[n]] for n in names}, grid))
+                continue
+            out = {}
+            for i, a in enumerate(analyzers):
+                if not msg[1][i]:
+                    continue
+                rec = a.segment(images[i])
+                if rec.mask is not None:  # travels through shared memory
+                    masks[i], rec.mask = rec.mask, True
+                if rec.core is not None:
+                    masks[len(rig)], rec.core = rec.core, True
+                out[a.camera] = rec
+            conn.send(out)
+    finally:
+        del images, masks
+        shm_in.close()
+        shm_out.close()
+        conn.close()
+
+
+class _ChildWork:
+    """A spawned child with two shared-memory blocks: ``k`` images in, the rig's
+    silhouettes (and a top view's arm-free region) out. Close it (or use ``with``)."""
+
+    def _open(self, rig: Rig, who: str, k: int) -> None:
+        self.shape = _common_shape(rig, who)
+        (h, w), n = self.shape, len(rig)
+        self._in = shared_memory.SharedMemory(create=True, size=k * h * w * 3)
+        self._out = shared_memory.SharedMemory(create=True, size=(n + 1) * h * w)
+        self._images = np.ndarray((k, h, w, 3), np.uint8, buffer=self._in.buf)
+        self._masks = np.ndarray((n + 1, h, w), np.uint8, buffer=self._out.buf)
+        self._proc = None
+
+    def close(self) -> None:
+        if self._proc is None:
+            return
+        self._proc = _stop(self._conn, self._proc)
+        del self._images, self._masks
+        for shm in (self._in, self._out):
+            shm.close()
+            shm.unlink()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+class SegmentWorker(_ChildWork):
+    """:meth:`~mocap.views.ViewAnalyzer.segment` of every camera of ``rig`` in a child
+    process, one frame set ahead of the caller.
+
+    :meth:`submit` a frame set, :meth:`collect` its records (silhouettes copied out);
+    in between, :meth:`submit_share` / :meth:`collect_share` sample the last collected
+    frame set's silhouettes on the trunk's grid. The child answers in the order asked.
+    """
+
+    def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
+                 params: SilhouetteParams | None = None) -> None:
+        self.names = rig.names
+        self._open(rig, "SegmentWorker", len(rig))
+        self._conn, self._proc = _spawn(_segment_child, (
+            rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
+            self._in.name, self._out.name, self.shape))
+        self._pending: list[str] = []  # the answers asked for, in order
+
+    def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
+        """Hand over one frame set (copied: the caller may reuse the images)."""
+        self._drain("segment")
+        present = []
+        for i, name in enumerate(self.names):
+            img = frames.get(name)
+            present.append(img is not None)
+            if img is not None:
+                self._images[i] = img
+        self._conn.send(("segment", present))
+        self._pending.append("segment")
+
+    def collect(self) -> dict[str, ViewRecord]:
+        """The segment records of the frame set submitted first (unlabelled)."""
+        out = self._answer("segment")
+        for name, rec in out.items():
+            if rec.mask is True:
+                rec.mask = self._masks[self.names.index(name)].copy()
+            if rec.core is True:
+                rec.core = self._masks[-1].copy()
+        return out
+
+    def submit_share(self, names: Sequence[str], grid: tuple) -> None:
+        """Sample the named cameras' silhouettes of the frame set last collected on
+        :func:`mocap.hull.trunk_grid` ``(*grid)`` (before the next frame set's)."""
+        self._drain("share")
+        self._conn.send(("share", list(names), grid))
+        self._pending.append("share")
+
+    def collect_share(self) -> tuple[list[str], np.ndarray]:
+        return self._answer("share")
+
+    def _answer(self, kind: str):
+        if not self._pending or self._pending[0] != kind:
+            raise RuntimeError(f"SegmentWorker: no {kind} answer is due "
+                               f"(pending: {self._pending})")
+        self._pending.pop(0)
+        return self._conn.recv()
+
+    def _drain(self, kind: str) -> None:
+        """Drop unread answers of ``kind`` (a sequence abandoned half way)."""
+        while kind in self._pending:
+            self._answer(self._pending[0])
+
+
+
+def _common_shape(rig: Rig, who: str) -> tuple[int, int]:
+    shapes = {(c.size[1], c.size[0]) for c in rig}
+    if len(shapes) != 1:
+        raise ValueError(f"{who}: the rig's cameras differ in image size {sorted(shapes)}; "
+                         "run the engine with processes=1")
+    return shapes.pop()
+
+
+def _spawn(target, args):
+    """Start ``target(conn, *args)`` in a spawned daemon child; wait for its "ready"."""
+    ctx = mp.get_context("spawn")
+    conn, child = ctx.Pipe()
+    proc = ctx.Process(target=target, daemon=True, args=(child, *args))
+    proc.start()
+    child.close()
+    if conn.recv() != "ready":
+        raise RuntimeError("the analysis process did not start")
+    return conn, proc
+
+
+def _stop(conn, proc) -> None:
+    try:
+        conn.send(None)
+    except (BrokenPipeError, OSError):
+        pass
+    proc.join(timeout=5)
+    if proc.is_alive():
+        proc.terminate()
+    conn.close()
+
+
+class ViewWorker(_ChildWork):
     """ViewAnalyzers of some of ``rig``'s cameras (``names``) in a child process.
 
     Call :meth:`submit` with a frame set (and the analysis hints), do other work, then
@@ -97,27 +274,11 @@ class ViewWorker:
     ) -> None:
         self.cameras = [(rig[n].name, rig[n].role) for n in names]
         self._index = {c.name: i for i, c in enumerate(rig)}
-        shapes = {(c.size[1], c.size[0]) for c in rig}
-        if len(shapes) != 1:
-            raise ValueError(f"ViewWorker: the rig's cameras differ in image size "
-                             f"{sorted(shapes)}; run the engine with processes=1")
-        self.shape = shapes.pop()
-        k, (h, w) = len(self.cameras), self.shape
-        self._in = shared_memory.SharedMemory(create=True, size=k * h * w * 3)
-        self._out = shared_memory.SharedMemory(create=True, size=(len(rig) + 1) * h * w)
-        self._images = np.ndarray((k, h, w, 3), np.uint8, buffer=self._in.buf)
-        self._masks = np.ndarray((len(rig) + 1, h, w), np.uint8, buffer=self._out.buf)
-        ctx = mp.get_context("spawn")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(
-            target=_child, daemon=True,
-            args=(child, rig.to_dict(), body.to_dict(), self.cameras,
-                  [np.asarray(plates[n]) for n, _ in self.cameras],
-                  params, self._in.name, self._out.name, self.shape))
-        self._proc.start()
-        child.close()
-        if self._conn.recv() != "ready":
-            raise RuntimeError("ViewWorker: the child process did not start")
+        self._open(rig, "ViewWorker", len(self.cameras))
+        self._conn, self._proc = _spawn(_child, (
+            rig.to_dict(), body.to_dict(), self.cameras,
+            [np.asarray(plates[n]) for n, _ in self.cameras],
+            params, self._in.name, self._out.name, self.shape))
         self._pending: list[bool] | None = None
         self._legs_pending = False
 
@@ -173,31 +334,3 @@ class ViewWorker:
         """Forget the tracked feature positions (the engine re-initialises)."""
         self._conn.send("reset")
 
-    def close(self) -> None:
-        if self._proc is None:
-            return
-        try:
-            self._conn.send(None)
-        except (BrokenPipeError, OSError):
-            pass
-        self._proc.join(timeout=5)
-        if self._proc.is_alive():
-            self._proc.terminate()
-        self._proc = None
-        self._conn.close()
-        del self._images, self._masks
-        for shm in (self._in, self._out):
-            shm.close()
-            shm.unlink()
-
-    def __enter__(self) -> ViewWorker:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass

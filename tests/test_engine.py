@@ -161,6 +161,58 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
     assert two._worker is None and worker._proc is None
 
 
+def test_a_sequence_segmented_ahead_gives_the_same_poses():
+    """Engine.track with the analysis process segments every view of the next frame set
+    while it fuses this one: the same poses and records as process() frame by frame
+    (a missing camera and a reset included); a sequence left half way and a bad frame
+    set spoil nothing before them, and process() goes on with the same process."""
+    from app.studio import Studio
+
+    rig, body = Rig.load("configs/studio.yaml"), Body.default()
+    with Studio(rig, body, program="kick", seed=3) as st:
+        bgs = st.backgrounds()
+        frames = [st.next_frames() for _ in range(16)]
+    frames[6] = {n: (None if n == "h2" else img) for n, img in frames[6].items()}
+    one = Engine(rig, body, bgs, EngineParams(processes=1))
+    expected = []
+    for k, f in enumerate(frames):
+        if k == 9:
+            one.reset()
+        expected.append((one.process(f), one.diagnostics))
+    with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
+        known, shared = two._known_hull, []  # the hull sampled in the other process
+        two._known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
+        got = []
+        for frames_k, pose in two.track(frames[:9]):
+            got.append((pose, two.diagnostics))
+            assert frames_k is frames[len(got) - 1]
+        two.reset()
+        for _, pose in two.track(frames[9:12]):  # left half way: one set read ahead
+            got.append((pose, two.diagnostics))
+            if len(got) == 11:
+                break
+        got.append((two.process(frames[11]), two.diagnostics))
+        bad = dict(frames[13], h4=np.zeros((10, 10, 3), np.uint8))
+        with pytest.raises(ValueError, match=r"camera 'h4'"):
+            for _, pose in two.track([frames[12], bad]):
+                got.append((pose, two.diagnostics))
+        assert len(got) == 13  # the set before the bad one was fused and given
+        assert two._worker is None and two._segmenter is not None
+        assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
+        for (a, da), (b, db) in zip(expected, got, strict=False):
+            np.testing.assert_array_equal(a.positions, b.positions)
+            assert a.t == b.t and list(da.records) == list(db.records)
+            for name, ra in da.records.items():
+                rb = db.records[name]
+                np.testing.assert_array_equal(ra.mask, rb.mask)
+                assert ra.features.keys() == rb.features.keys()
+                np.testing.assert_array_equal(ra.colour_hands, rb.colour_hands)
+                assert rb.skin_blobs is None
+            assert da.timings.keys() == db.timings.keys()
+        segmenter = two._segmenter
+    assert two._segmenter is None and segmenter._proc is None
+
+
 def test_a_frame_of_the_wrong_kind_is_refused_naming_its_camera():
     rig, body = Rig.load("configs/studio.yaml"), Body.default()
     w, h = rig.cameras[0].size
