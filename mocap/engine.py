@@ -145,7 +145,8 @@ class Engine:
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.diagnostics = Diagnostics()
-        self._hull_part = None  # (start, {camera: mask}, slices) sampled by analyze()
+        # (start, {camera: mask}, slices[, trunk]) sampled (and searched) by analyze()
+        self._hull_part = None
         self._hull_time = 0.0
         # the views are independent (the paper ran one PC per camera): analyse them on
         # a few threads; OpenCV and numpy release the GIL in the heavy parts
@@ -282,8 +283,9 @@ class Engine:
         for name, rec in records.items():
             self.analyzers[name].label(rec, hints.get(name))
         if start is not None:
-            names, slices = seg.collect_share()
-            self._hull_part = (start, {n: records[n].mask for n in names}, slices)
+            names, slices, found_trunk = seg.collect_share()
+            self._hull_part = (start, {n: records[n].mask for n in names}, slices,
+                               found_trunk)
         return {c.name: records[c.name] for c in self.rig if c.name in records}
 
     def track(self, frame_sets: Iterable[dict[str, np.ndarray | None]]
@@ -335,13 +337,14 @@ class Engine:
 
     def _known_hull(self, start: np.ndarray, records: dict[str, ViewRecord]):
         """The hull slices :meth:`analyze` sampled, if they are of these records' masks
-        on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`."""
+        on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`,
+        and the trunk the segmenting process found in them (when it did) or ``False``."""
         part = self._hull_part
         if part is None or not np.array_equal(part[0], start):
             return None
         if any(n not in records or records[n].mask is not m for n, m in part[1].items()):
             return None
-        return list(part[1]), part[2]
+        return (list(part[1]), part[2]), (part[3] if len(part) > 3 else False)
 
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.
@@ -417,9 +420,10 @@ class Engine:
         trunk_fit = None
         if prm.trunk == "hull" and start is not None:
             t0 = time.perf_counter()
-            trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found], start,
-                                        self._trunk_radius(),
-                                        known=self._known_hull(start, records))
+            known, trunk_fit = self._known_hull(start, records) or (None, False)
+            if trunk_fit is False or known[0] != found:  # not searched, or in other views
+                trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
+                                            start, self._trunk_radius(), known=known)
             diag.timings["hull"] = time.perf_counter() - t0 + self._hull_time
         self._hull_part, self._hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:

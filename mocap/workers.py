@@ -103,10 +103,13 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> 
             msg = conn.recv()
             if msg is None:
                 break
-            if msg[0] == "share":  # the last frame set's masks on the trunk's grid
+            if msg[0] == "share":  # the last frame set's masks on the trunk's grid,
+                # and the trunk in them (what the fusion would search next)
                 _, names, grid = msg
                 index = {c.name: i for i, c in enumerate(rig)}
-                conn.send(hull.trunk_share(rig, {n: masks[index[n]] for n in names}, grid))
+                own = [masks[index[n]] for n in names]
+                part = hull.trunk_share(rig, dict(zip(names, own, strict=True)), grid)
+                conn.send((*part, hull.find_trunk(rig, names, own, *grid, known=part)))
                 continue
             out = {}
             for i, a in enumerate(analyzers):
@@ -203,12 +206,13 @@ class SegmentWorker(_ChildWork):
 
     def submit_share(self, names: Sequence[str], grid: tuple) -> None:
         """Sample the named cameras' silhouettes of the frame set last collected on
-        :func:`mocap.hull.trunk_grid` ``(*grid)`` (before the next frame set's)."""
+        :func:`mocap.hull.trunk_grid` ``(*grid)`` (before the next frame set's), and
+        search the trunk in them (:func:`mocap.hull.find_trunk` ``(..., *grid)``)."""
         self._drain("share")
         self._conn.send(("share", list(names), grid))
         self._pending.append("share")
 
-    def collect_share(self) -> tuple[list[str], np.ndarray]:
+    def collect_share(self) -> tuple[list[str], np.ndarray, hull.Trunk | None]:
         return self._answer("share")
 
     def _answer(self, kind: str):

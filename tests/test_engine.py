@@ -156,7 +156,7 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
             tops = [e.diagnostics.records["top"] for e in (one, two)]  # the child's view
             np.testing.assert_array_equal(tops[0].mask, tops[1].mask)
             np.testing.assert_array_equal(tops[0].core, tops[1].core)
-        assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
+        assert sum(s is not None and len(s[0][0]) == 6 for s in shared) >= 10, shared
         worker = two._worker
     assert two._worker is None and worker._proc is None
 
@@ -198,7 +198,8 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
                 got.append((pose, two.diagnostics))
         assert len(got) == 13  # the set before the bad one was fused and given
         assert two._worker is None and two._segmenter is not None
-        assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
+        assert sum(s is not None and len(s[0][0]) == 6 and s[1] is not False
+                   for s in shared) >= 10, shared
         for (a, da), (b, db) in zip(expected, got, strict=False):
             np.testing.assert_array_equal(a.positions, b.positions)
             assert a.t == b.t and list(da.records) == list(db.records)
