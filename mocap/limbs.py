@@ -118,6 +118,8 @@ class SilhouetteSet:
         self.cameras = [rig[n] for n in names]
         self.masks = [m[::step, ::step] for m in masks]  # views: only looked up
         self.step = step
+        self._height, self._width = (np.array([[m.shape[k]] for m in self.masks]).reshape(-1, 1)
+                                     for k in (0, 1))  # (C, 1) each
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         """(K, 3) world points -> (C, K) bool, True where inside that silhouette.
@@ -125,15 +127,16 @@ class SilhouetteSet:
         A point that projects outside an image counts as inside (no evidence against).
         """
         out = np.ones((len(self.cameras), len(points)), bool)
-        projected = self.rig.project(points, self.names) / self.step
+        projected = self.rig.project(points, self.names) / self.step  # (C, K, 2)
+        with np.errstate(invalid="ignore"):
+            q = np.round(projected).astype(np.int64, copy=False)
+        # all cameras' bounds at once (a NaN pixel is out: its x is not finite)
+        x, y = q[..., 0], q[..., 1]
+        ok = np.isfinite(projected[..., 0]) & (x >= 0) & (x < self._width) & (y >= 0) & \
+            (y < self._height)
         for i, m in enumerate(self.masks):
-            px = projected[i]
-            h, w = m.shape
-            with np.errstate(invalid="ignore"):
-                xi = np.round(px[:, 0]).astype(np.int64, copy=False)
-                yi = np.round(px[:, 1]).astype(np.int64, copy=False)
-            ok = np.isfinite(px[:, 0]) & (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
-            out[i, ok] = m[yi[ok], xi[ok]] > 0
+            ok_i = ok[i]
+            out[i, ok_i] = m[y[i, ok_i], x[i, ok_i]] > 0
         return out
 
 

@@ -453,9 +453,12 @@ class Rig:
                 np.stack([c.t for c in cams])[:, None, :],
                 *(dist[:, i : i + 1] for i in range(5)),  # k1, k2, p1, p2, k3: (C, 1)
                 K[:, 0:1, 0], K[:, 0:1, 1], K[:, 0:1, 2], K[:, 1:2, 1], K[:, 1:2, 2],
+                # which terms are there at all (a zero term changes no pixel: skipped)
+                bool(np.any(dist[:, 4])), bool(np.any(dist[:, 2:4])), bool(np.any(K[:, 0, 1])),
             )
             self._stack[key] = params
-        RT, t, k1, k2, p1, p2, k3, fx, skew, cx, fy, cy = params
+        RT, t, k1, k2, p1, p2, k3, fx, skew, cx, fy, cy, has_k3, has_tangential, has_skew = \
+            params
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         xc = pts @ RT + t  # (C, N, 3); matmul: 10x einsum
         z = xc[..., 2]
@@ -463,11 +466,13 @@ class Rig:
         x, y = xc[..., 0] / z, xc[..., 1] / z
         xx, yy = x * x, y * y
         r2 = xx + yy
-        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * xx)
-        yd = y * radial + p1 * (r2 + 2 * yy) + 2 * p2 * x * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3 if has_k3 else k2))
+        xd, yd = x * radial, y * radial
+        if has_tangential:
+            xd += 2 * p1 * x * y + p2 * (r2 + 2 * xx)
+            yd += p1 * (r2 + 2 * yy) + 2 * p2 * x * y
         out = np.empty((*x.shape, 2))
-        out[..., 0] = fx * xd + skew * yd + cx
+        out[..., 0] = fx * xd + skew * yd + cx if has_skew else fx * xd + cx
         out[..., 1] = fy * yd + cy
         return out
 
