@@ -1,4 +1,5 @@
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -226,3 +227,11 @@ def test_vectorised_projection_equals_opencv():
     assert np.abs(fast[ok] - ref[ok]).max() < 1e-6
     sub = rig.project(pts, ["c3", "c1"])
     np.testing.assert_allclose(sub, fast[[3, 1]], equal_nan=True)
+    # the terms a rig lacks are skipped: radial only (the studio's), every term (one
+    # camera with tangential and k3 among undistorted ones), none
+    for dist in ([-0.06, 0.02, 0, 0, 0], [-0.06, 0.02, 1e-3, -1e-3, 0.01], [0.0] * 5):
+        cams = list(random_rig(rng, n=3, distort=False))
+        cams[1] = dataclasses.replace(cams[1], dist=np.array(dist, float))
+        some = Rig(cameras=tuple(cams), fps=15)
+        ref = np.stack([c.project(pts) for c in some])
+        assert np.abs(some.project(pts) - ref).max() < 1e-6, dist
