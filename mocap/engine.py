@@ -159,6 +159,8 @@ class Engine:
                         if theirs else None)
         # ... or, for a sequence (track), every camera's segmenting there, a frame ahead
         self._segmenter: SegmentWorker | None = None
+        self._segmenting_ahead = False  # the next frame set is with the segmenter
+        self._share_ahead: np.ndarray | None = None  # its hull share asked around this
         self._plates, self._silhouette_params = backgrounds, silhouette_params
 
     def reset(self) -> None:
@@ -233,6 +235,7 @@ class Engine:
         """
         self._check_frames(frames)
         if self._segmenter is not None:
+            self._restart_segmenter()
             self._segmenter.submit(frames)
             return self._segmented(None)
         hints = self._hints()
@@ -264,18 +267,30 @@ class Engine:
                                part[1] & their_part[1])
         return {c.name: out[c.name] for c in self.rig if c.name in out}
 
+    def _restart_segmenter(self) -> None:
+        """Before a frame set that starts anew: drop what the segmenting process still
+        owes a sequence left half way (a frame set read ahead, a share asked ahead)."""
+        self._segmenter.drain()
+        self._share_ahead = None
+
     def _segmented(self, following: dict[str, np.ndarray | None] | None
                    ) -> dict[str, ViewRecord]:
         """:meth:`analyze` with the segmenting process: collect the frame set it was
         handed, hand it ``following`` (the next frame set, if any, to segment while
         this one is labelled and fused), have it sample these silhouettes on the
-        trunk's grid, and label the records here with the hints."""
+        trunk's grid (unless it was asked to already, mid-fusion of the last frame set,
+        around the torso the grid now starts from), and label the records here."""
         seg = self._segmenter
         records = seg.collect()
         hints = self._hints()
         self._hull_part, self._hull_time = None, 0.0
         start = self._trunk_start() if self.params.trunk == "hull" else None
-        if start is not None:
+        asked = self._share_ahead
+        self._share_ahead = None
+        if asked is not None and (start is None or not np.array_equal(asked, start)):
+            seg.collect_share()  # asked around another start: of no use
+            asked = None
+        if start is not None and asked is None:
             seg.submit_share([n for n, r in records.items() if r.found],
                              (start, self._trunk_radius()))
         if following is not None:
@@ -287,6 +302,18 @@ class Engine:
             self._hull_part = (start, {n: records[n].mask for n in names}, slices,
                                found_trunk)
         return {c.name: records[c.name] for c in self.rig if c.name in records}
+
+    def _ask_share_ahead(self, torso: np.ndarray, prev: np.ndarray | None) -> None:
+        """Mid-fusion, with the next frame set handed to the segmenting process: its
+        trunk grid will start from this torso (else the last one, as the pose kept
+        gets it), so have that process sample its silhouettes there as soon as it has
+        them (:meth:`_segmented` checks the start)."""
+        start = torso if np.all(np.isfinite(torso)) else (
+            prev[JI["torso"]] if prev is not None else None)
+        if start is None or not np.all(np.isfinite(start)):
+            return
+        self._share_ahead = np.array(start, dtype=np.float64)
+        self._segmenter.submit_share(None, (self._share_ahead, self._trunk_radius()))
 
     def track(self, frame_sets: Iterable[dict[str, np.ndarray | None]]
               ) -> Iterator[tuple[dict[str, np.ndarray | None], Pose]]:
@@ -318,6 +345,7 @@ class Engine:
         if frames is None:
             return
         self._check_frames(frames)
+        self._restart_segmenter()
         self._segmenter.submit(frames)
         while frames is not None:
             following, refused = next(sets, None), None
@@ -326,7 +354,12 @@ class Engine:
                     self._check_frames(following)
                 except ValueError as e:  # this frame set's pose first, then the error
                     following, refused = None, e
-            pose = self.fuse(self._segmented(following))
+            records = self._segmented(following)
+            self._segmenting_ahead = following is not None
+            try:
+                pose = self.fuse(records)
+            finally:
+                self._segmenting_ahead = False
             yield frames, pose
             if refused is not None:
                 raise refused
@@ -457,6 +490,8 @@ class Engine:
                 0.8 if np.all(np.isfinite(head)) else 0.5)
             for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():
                 pos[JI[n]], conf[JI[n]] = p, c_trunk
+        if self._segmenting_ahead and prm.trunk == "hull":
+            self._ask_share_ahead(pos[JI["torso"]], prev)
         # feet from the pooled foot candidates, ordered left/right across the facing;
         # a foot just found again has a stale prior
         shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]

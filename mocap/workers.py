@@ -97,6 +97,7 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> 
     shm_in, shm_out, images, masks = _attach(in_name, out_name, len(rig), len(rig), shape)
     analyzers = [ViewAnalyzer(c.name, c.role, Background.from_plate(plate), params)
                  for c, plate in zip(rig, plates, strict=True)]
+    last_found: list[str] = []  # the cameras that saw the person, last frame set
     conn.send("ready")
     try:
         while True:
@@ -106,6 +107,7 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> 
             if msg[0] == "share":  # the last frame set's masks on the trunk's grid,
                 # and the trunk in them (what the fusion would search next)
                 _, names, grid = msg
+                names = last_found if names is None else names
                 index = {c.name: i for i, c in enumerate(rig)}
                 own = [masks[index[n]] for n in names]
                 part = hull.trunk_share(rig, dict(zip(names, own, strict=True)), grid)
@@ -121,6 +123,7 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> 
                 if rec.core is not None:
                     masks[len(rig)], rec.core = rec.core, True
                 out[a.camera] = rec
+            last_found = [n for n, r in out.items() if r.found]
             conn.send(out)
     finally:
         del images, masks
@@ -184,7 +187,6 @@ class SegmentWorker(_ChildWork):
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
         """Hand over one frame set (copied: the caller may reuse the images)."""
-        self._drain("segment")
         present = []
         for i, name in enumerate(self.names):
             img = frames.get(name)
@@ -204,12 +206,11 @@ class SegmentWorker(_ChildWork):
                 rec.core = self._masks[-1].copy()
         return out
 
-    def submit_share(self, names: Sequence[str], grid: tuple) -> None:
-        """Sample the named cameras' silhouettes of the frame set last collected on
-        :func:`mocap.hull.trunk_grid` ``(*grid)`` (before the next frame set's), and
+    def submit_share(self, names: Sequence[str] | None, grid: tuple) -> None:
+        """Sample the named cameras' silhouettes (None: those that saw the person) of
+        the frame set last segmented on :func:`mocap.hull.trunk_grid` ``(*grid)``, and
         search the trunk in them (:func:`mocap.hull.find_trunk` ``(..., *grid)``)."""
-        self._drain("share")
-        self._conn.send(("share", list(names), grid))
+        self._conn.send(("share", None if names is None else list(names), grid))
         self._pending.append("share")
 
     def collect_share(self) -> tuple[list[str], np.ndarray, hull.Trunk | None]:
@@ -222,9 +223,9 @@ class SegmentWorker(_ChildWork):
         self._pending.pop(0)
         return self._conn.recv()
 
-    def _drain(self, kind: str) -> None:
-        """Drop unread answers of ``kind`` (a sequence abandoned half way)."""
-        while kind in self._pending:
+    def drain(self) -> None:
+        """Drop every unread answer (a sequence abandoned half way)."""
+        while self._pending:
             self._answer(self._pending[0])
 
 

@@ -182,10 +182,17 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
         known, shared = two._known_hull, []  # the hull sampled in the other process
         two._known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
-        got = []
+        got, asked = [], []  # the shares asked for: ahead (mid-fusion) or not
+
+        def count(ask):
+            return lambda names, grid: asked.append(names is None) or ask(names, grid)
+
         for frames_k, pose in two.track(frames[:9]):
+            if len(got) == 0:
+                two._segmenter.submit_share = count(two._segmenter.submit_share)
             got.append((pose, two.diagnostics))
             assert frames_k is frames[len(got) - 1]
+        assert asked.count(True) >= 7, asked  # each frame set's share asked ahead
         two.reset()
         for _, pose in two.track(frames[9:12]):  # left half way: one set read ahead
             got.append((pose, two.diagnostics))
