@@ -228,6 +228,11 @@ class SegmentWorker(_ChildWork):
         while self._pending:
             self._answer(self._pending[0])
 
+    def close(self) -> None:
+        if self._proc is not None and self._proc.is_alive():
+            self.drain()  # else the child may wait to send an answer nobody reads
+        super().close()
+
 
 
 def _common_shape(rig: Rig, who: str) -> tuple[int, int]:
