@@ -130,16 +130,23 @@ def test_trunk_from_the_hull_beats_the_papers_trunk():
     assert hull_err < 0.05 and hull_err < paper_err, (hull_err, paper_err)
 
 
-def test_engine_with_an_analysis_process_gives_the_same_poses():
-    """processes=2 analyses every other side camera in a child process: the same poses
-    bit for bit, the worker follows resets, and closing stops it."""
+def kick_frames(n):
+    """The studio rig, body, plates and ``n`` kick frame sets, camera h2 missing in the
+    seventh."""
     from app.studio import Studio
 
     rig, body = Rig.load("configs/studio.yaml"), Body.default()
     with Studio(rig, body, program="kick", seed=3) as st:
         bgs = st.backgrounds()
-        frames = [st.next_frames() for _ in range(14)]
-    frames[6] = {n: (None if n == "h2" else img) for n, img in frames[6].items()}
+        frames = [st.next_frames() for _ in range(n)]
+    frames[6] = {k: (None if k == "h2" else img) for k, img in frames[6].items()}
+    return rig, body, bgs, frames
+
+
+def test_engine_with_an_analysis_process_gives_the_same_poses():
+    """processes=2 analyses every other side camera in a child process: the same poses
+    bit for bit, the worker follows resets, and closing stops it."""
+    rig, body, bgs, frames = kick_frames(14)
     one = Engine(rig, body, bgs, EngineParams(processes=1))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
         assert two._worker is not None and set(two.analyzers) == {"h1", "h3", "h4"}
@@ -166,13 +173,7 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
     while it fuses this one: the same poses and records as process() frame by frame
     (a missing camera and a reset included); a sequence left half way and a bad frame
     set spoil nothing before them, and process() goes on with the same process."""
-    from app.studio import Studio
-
-    rig, body = Rig.load("configs/studio.yaml"), Body.default()
-    with Studio(rig, body, program="kick", seed=3) as st:
-        bgs = st.backgrounds()
-        frames = [st.next_frames() for _ in range(16)]
-    frames[6] = {n: (None if n == "h2" else img) for n, img in frames[6].items()}
+    rig, body, bgs, frames = kick_frames(16)
     one = Engine(rig, body, bgs, EngineParams(processes=1))
     expected = []
     for k, f in enumerate(frames):
