@@ -172,8 +172,10 @@ class SegmentWorker(_ChildWork):
     process, one frame set ahead of the caller.
 
     :meth:`submit` a frame set, :meth:`collect` its records (silhouettes copied out);
-    in between, :meth:`submit_share` / :meth:`collect_share` sample the last collected
-    frame set's silhouettes on the trunk's grid. The child answers in the order asked.
+    :meth:`submit_share` / :meth:`collect_share` sample the last segmented frame set's
+    silhouettes on the trunk's grid and search the trunk there (asked before the next
+    frame set is submitted, or, for that next set, once it has been). The child works
+    and answers in the order asked; answers are collected in that order.
     """
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
