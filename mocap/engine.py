@@ -18,7 +18,8 @@
 
 Over a sequence, :meth:`Engine.track` gives the same poses faster: with the analysis
 process, that process segments the next frame set (step 1 without the hints) while
-this one labels and fuses the current one (:class:`mocap.workers.SegmentWorker`).
+this one labels and fuses the current one. Where step 1 runs is
+:class:`mocap.analysis.ViewAnalysis`'s.
 
 Settings are :class:`mocap.params.EngineParams`. The engine sees only images, the rig
 and the body file. State across frames: the
@@ -30,13 +31,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Iterator
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from mocap import consensus, fusion, hull, legs, limbs, trunk
 from mocap import hands as hands_mod
+from mocap.analysis import ViewAnalysis
 from mocap.body import Body
 from mocap.hands import HANDS
 from mocap.legs import FEET
@@ -45,9 +46,8 @@ from mocap.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401
 from mocap.pose import JOINTS, Pose
 from mocap.pose import J as JI
 from mocap.rig import Rig
-from mocap.silhouette import Background, SilhouetteParams
-from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewAnalyzer, ViewRecord
-from mocap.workers import SegmentWorker, ViewWorker
+from mocap.silhouette import SilhouetteParams
+from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewRecord
 
 
 @dataclass
@@ -78,21 +78,6 @@ class Diagnostics:
     ik: np.ndarray = field(default_factory=lambda: np.full((4, 3), np.nan))
     views: dict[str, list[str]] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
-
-
-TOP_COST = 0.6  # the top view's analysis against a side view's (measured: 1.7 vs 2.7 ms)
-
-
-def child_share(sides, top) -> list[str]:
-    """The cameras the analysis process takes: the top one and every other side camera,
-    as many as keep its share of the analysis (by :data:`TOP_COST`) at half or less --
-    the calling process has the fusion to do after its own share."""
-    mine = ([top] if top is not None else []) + list(sides[0::2])
-    cost = {c.name: TOP_COST if c is top else 1.0 for c in [*sides, top] if c is not None}
-    half = sum(cost.values()) / 2
-    while len(mine) > 1 and sum(cost[c.name] for c in mine) > half:
-        mine.pop()
-    return [c.name for c in mine]
 
 
 class Engine:
@@ -130,12 +115,8 @@ class Engine:
             raise ValueError("Engine: the rig needs at least two side cameras")
         tops = rig.by_role("top")
         self.top = tops[0] if tops else None
-        # the analysis process's cameras (see below) are analysed there only
-        theirs = child_share(sides, self.top) if self.params.processes > 1 else []
-        self.analyzers = {
-            cam.name: ViewAnalyzer(cam.name, cam.role, Background.from_plate(
-                backgrounds[cam.name]), silhouette_params)
-            for cam in rig if cam.name not in theirs}
+        self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,
+                                  self.params.threads, silhouette_params)
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = fusion.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
@@ -145,45 +126,18 @@ class Engine:
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.diagnostics = Diagnostics()
-        # (start, {camera: mask}, slices[, trunk]) sampled (and searched) by analyze()
-        self._hull_part = None
-        self._hull_time = 0.0
-        # the views are independent (the paper ran one PC per camera): analyse them on
-        # a few threads; OpenCV and numpy release the GIL in the heavy parts
-        # (with the analysis process below the calling thread does its share alone:
-        # threads beside it only crowd the two cores, measured 0.3-0.5 ms a frame slower)
-        self._pool = (ThreadPoolExecutor(self.params.threads)
-                      if self.params.threads > 1 and self.params.processes == 1 else None)
-        # ... or half the cameras in a child process (the lock does not bind it)
-        self._worker = (ViewWorker(rig, body, theirs, backgrounds, silhouette_params)
-                        if theirs else None)
-        # ... or, for a sequence (track), every camera's segmenting there, a frame ahead
-        self._segmenter: SegmentWorker | None = None
-        self._segmenting_ahead = False  # the next frame set is with the segmenter
-        self._share_ahead: np.ndarray | None = None  # its hull share asked around this
-        self._plates, self._silhouette_params = backgrounds, silhouette_params
+        self._segmenting_ahead = False  # (track) the next frame set is being segmented
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
         self.previous = None
         self.velocity = np.zeros((len(JOINTS), 3))
         self.missed = 0
-        for a in self.analyzers.values():
-            a.previous = {}
-        if self._worker is not None:
-            self._worker.reset()
+        self.views.reset()
 
     def close(self) -> None:
         """Stop the analysis process and threads, if any (the engine is then unusable)."""
-        if self._worker is not None:
-            self._worker.close()
-            self._worker = None
-        if self._segmenter is not None:
-            self._segmenter.close()
-            self._segmenter = None
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        self.views.close()
 
     def __enter__(self) -> Engine:
         return self
@@ -216,104 +170,23 @@ class Engine:
             return None
         return mid_hip + self.body.shoulder_height * fusion.UP
 
-    def _check_frames(self, frames: dict[str, np.ndarray | None]) -> None:
-        for cam in self.rig:
-            img = frames.get(cam.name)
-            if img is not None and (img.dtype != np.uint8 or img.shape != (*cam.size[::-1], 3)):
-                raise ValueError(f"Engine: frame of camera '{cam.name}': expected a "
-                                 f"({cam.size[1]}, {cam.size[0]}, 3) uint8 BGR image, got "
-                                 f"{img.dtype} of shape {img.shape}")
+    def _grid(self) -> tuple | None:
+        """The trunk grid's ``(start, radius)`` for the analysis to sample (the last
+        torso), or None."""
+        start = self._trunk_start() if self.params.trunk == "hull" else None
+        return None if start is None else (start, self._trunk_radius())
 
     def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:
-        """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set.
+        """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set
+        (:class:`mocap.analysis.ViewAnalysis`).
 
         Each camera's step is independent; the hints are the previous pose projected,
         so this could run in another process (see :mod:`app.distributed`). With the
-        analysis process, each process also samples its views' silhouettes on the
-        trunk's hull grid (where the last torso was), which :meth:`fuse` then needs
-        only to combine.
+        analysis process, the silhouettes are also sampled on the trunk's hull grid
+        (where the last torso was), which :meth:`fuse` then needs only to combine.
         """
-        self._check_frames(frames)
-        if self._segmenter is not None:
-            self._restart_segmenter()
-            self._segmenter.submit(frames)
-            return self._segmented(None)
-        hints = self._hints()
-        self._hull_part, self._hull_time = None, 0.0
-        start = self._trunk_start() if self.params.trunk == "hull" else None
-        grid = None if start is None else (start, self._trunk_radius())
-        if self._worker is not None:
-            self._worker.submit(frames, hints, grid)
-        todo = [(c.name, frames.get(c.name)) for c in self.rig
-                if c.name in self.analyzers and frames.get(c.name) is not None]
-
-        def one(item):
-            name, img = item
-            return name, self.analyzers[name].analyze(img, hints.get(name))
-
-        out = dict(map(one, todo)) if self._pool is None else dict(self._pool.map(one, todo))
-        if self._worker is None:
-            return out
-        part = None
-        if grid is not None:
-            t0 = time.perf_counter()
-            part = hull.trunk_share(self.rig, {n: r.mask for n, r in out.items() if r.found},
-                                    grid)
-            self._hull_time = time.perf_counter() - t0
-        theirs, their_part = self._worker.collect()
-        out.update(theirs)
-        if part is not None and their_part is not None:
-            self._hull_part = (start, {n: out[n].mask for n in part[0] + their_part[0]},
-                               part[1] & their_part[1])
-        return {c.name: out[c.name] for c in self.rig if c.name in out}
-
-    def _restart_segmenter(self) -> None:
-        """Before a frame set that starts anew: drop what the segmenting process still
-        owes a sequence left half way (a frame set read ahead, a share asked ahead)."""
-        self._segmenter.drain()
-        self._share_ahead = None
-
-    def _segmented(self, following: dict[str, np.ndarray | None] | None
-                   ) -> dict[str, ViewRecord]:
-        """:meth:`analyze` with the segmenting process: collect the frame set it was
-        handed, hand it ``following`` (the next frame set, if any, to segment while
-        this one is labelled and fused), have it sample these silhouettes on the
-        trunk's grid (unless it was asked to already, mid-fusion of the last frame set,
-        around the torso the grid now starts from), and label the records here."""
-        seg = self._segmenter
-        records = seg.collect()
-        hints = self._hints()
-        self._hull_part, self._hull_time = None, 0.0
-        start = self._trunk_start() if self.params.trunk == "hull" else None
-        asked = self._share_ahead
-        self._share_ahead = None
-        if asked is not None and (start is None or not np.array_equal(asked, start)):
-            seg.collect_share()  # asked around another start: of no use
-            asked = None
-        if start is not None and asked is None:
-            seg.submit_share([n for n, r in records.items() if r.found],
-                             (start, self._trunk_radius()))
-        if following is not None:
-            seg.submit(following)
-        for name, rec in records.items():
-            self.analyzers[name].label(rec, hints.get(name))
-        if start is not None:
-            names, slices, found_trunk = seg.collect_share()
-            self._hull_part = (start, {n: records[n].mask for n in names}, slices,
-                               found_trunk)
-        return {c.name: records[c.name] for c in self.rig if c.name in records}
-
-    def _ask_share_ahead(self, torso: np.ndarray, prev: np.ndarray | None) -> None:
-        """Mid-fusion, with the next frame set handed to the segmenting process: its
-        trunk grid will start from this torso (else the last one, as the pose kept
-        gets it), so have that process sample its silhouettes there as soon as it has
-        them (:meth:`_segmented` checks the start)."""
-        start = torso if np.all(np.isfinite(torso)) else (
-            prev[JI["torso"]] if prev is not None else None)
-        if start is None or not np.all(np.isfinite(start)):
-            return
-        self._share_ahead = np.array(start, dtype=np.float64)
-        self._segmenter.submit_share(None, (self._share_ahead, self._trunk_radius()))
+        self.views.check_frames(frames)
+        return self.views.analyze(frames, self._hints(), self._grid())
 
     def track(self, frame_sets: Iterable[dict[str, np.ndarray | None]]
               ) -> Iterator[tuple[dict[str, np.ndarray | None], Pose]]:
@@ -332,29 +205,23 @@ class Engine:
             for frames in frame_sets:
                 yield frames, self.process(frames)
             return
-        if self._segmenter is None:
-            if self._worker is not None:
-                self._worker.close()
-                self._worker = None
-            self._segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params)
-            for cam in self.rig:  # the labelling half of the others' analysis is here
-                if cam.name not in self.analyzers:
-                    self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)
+        views = self.views
+        views.start_segmenting()
         sets = iter(frame_sets)
         frames = next(sets, None)
         if frames is None:
             return
-        self._check_frames(frames)
-        self._restart_segmenter()
-        self._segmenter.submit(frames)
+        views.check_frames(frames)
+        views.restart()
+        views.segmenter.submit(frames)
         while frames is not None:
             following, refused = next(sets, None), None
             if following is not None:
                 try:
-                    self._check_frames(following)
+                    views.check_frames(following)
                 except ValueError as e:  # this frame set's pose first, then the error
                     following, refused = None, e
-            records = self._segmented(following)
+            records = views.segmented(following, self._hints(), self._grid())
             self._segmenting_ahead = following is not None
             try:
                 pose = self.fuse(records)
@@ -367,17 +234,6 @@ class Engine:
 
     def _trunk_radius(self) -> float:
         return self.params.trunk_radius * self.body.shoulder_height
-
-    def _known_hull(self, start: np.ndarray, records: dict[str, ViewRecord]):
-        """The hull slices :meth:`analyze` sampled, if they are of these records' masks
-        on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`,
-        and the trunk the segmenting process found in them (when it did) or ``False``."""
-        part = self._hull_part
-        if part is None or not np.array_equal(part[0], start):
-            return None
-        if any(n not in records or records[n].mask is not m for n, m in part[1].items()):
-            return None
-        return (list(part[1]), part[2]), (part[3] if len(part) > 3 else False)
 
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.
@@ -453,12 +309,12 @@ class Engine:
         trunk_fit = None
         if prm.trunk == "hull" and start is not None:
             t0 = time.perf_counter()
-            known, trunk_fit = self._known_hull(start, records) or (None, False)
+            known, trunk_fit = self.views.known_hull(start, records) or (None, False)
             if trunk_fit is False or known[0] != found:  # not searched, or in other views
                 trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
                                             start, self._trunk_radius(), known=known)
-            diag.timings["hull"] = time.perf_counter() - t0 + self._hull_time
-        self._hull_part, self._hull_time = None, 0.0
+            diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
+        self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:
             mid_hip = centroids_mid_hip()
         if trunk_fit is not None:
@@ -491,7 +347,13 @@ class Engine:
             for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():
                 pos[JI[n]], conf[JI[n]] = p, c_trunk
         if self._segmenting_ahead and prm.trunk == "hull":
-            self._ask_share_ahead(pos[JI["torso"]], prev)
+            # the next frame set's trunk grid will start from this torso (else the last
+            # one, as the pose kept gets it): have it sampled as soon as it is segmented
+            torso = pos[JI["torso"]]
+            if not np.all(np.isfinite(torso)) and prev is not None:
+                torso = prev[JI["torso"]]
+            if np.all(np.isfinite(torso)):
+                self.views.ask_share_ahead(torso, self._trunk_radius())
         # feet from the pooled foot candidates, ordered left/right across the facing;
         # a foot just found again has a stale prior
         shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
@@ -514,9 +376,10 @@ class Engine:
         }
         t_legs = time.perf_counter()
         sils = limbs.SilhouetteSet(rig, found, [records[n].mask for n in found])
-        if self._worker is not None:
-            self._worker.submit_legs(job, {n: records[n].mask for n in found
-                                           if n in self.analyzers})
+        worker = self.views.worker
+        if worker is not None:
+            worker.submit_legs(job, {n: records[n].mask for n in found
+                                     if n in self.views.analyzers})
             legs_out = None
         else:
             legs_out = legs.finish_legs(rig, body, {n: records[n].mask for n in found}, job,
@@ -551,7 +414,7 @@ class Engine:
         joints = {k: legs.limb_joint(k, body, pos, prev, self.facing, prm.limb_method, sils)
                   for k in legs.ELBOWS}
         if legs_out is None:
-            legs_out = self._worker.collect_legs()
+            legs_out = worker.collect_legs()
         joints.update(legs_out["knees"])
         pos[feet_idx] = legs_out["feet"]
         for k, got in joints.items():

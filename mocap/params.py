@@ -28,7 +28,7 @@ class EngineParams:
             measured: no faster, the interpreter lock binds the analysis); not used
             with ``processes=2``.
         processes: 2 analyses the top camera and some side cameras (half the work,
-            :func:`mocap.engine.child_share`) in a child process
+            :func:`mocap.analysis.child_share`) in a child process
             (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
             close the engine (or use ``with``) to stop it.
         round_below: top-view elongation under which the body's direction is not

@@ -149,10 +149,10 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
     rig, body, bgs, frames = kick_frames(14)
     one = Engine(rig, body, bgs, EngineParams(processes=1))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
-        assert two._worker is not None and set(two.analyzers) == {"h1", "h3", "h4"}
-        known = two._known_hull
+        assert set(two.views.analyzers) == {"h1", "h3", "h4"}  # the rest in the child
+        known = two.views.known_hull
         shared = []  # frames whose hull came sampled by both processes
-        two._known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
+        two.views.known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
         for k, f in enumerate(frames):
             if k == 9:  # both forget the track
                 one.reset()
@@ -164,8 +164,9 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
             np.testing.assert_array_equal(tops[0].mask, tops[1].mask)
             np.testing.assert_array_equal(tops[0].core, tops[1].core)
         assert sum(s is not None and len(s[0][0]) == 6 for s in shared) >= 10, shared
-        worker = two._worker
-    assert two._worker is None and worker._proc is None
+        worker = two.views.worker
+        assert worker is not None
+    assert two.views.worker is None and worker._proc is None
 
 
 def test_a_sequence_segmented_ahead_gives_the_same_poses():
@@ -181,8 +182,8 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
             one.reset()
         expected.append((one.process(f), one.diagnostics))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
-        known, shared = two._known_hull, []  # the hull sampled in the other process
-        two._known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
+        known, shared = two.views.known_hull, []  # the hull sampled in the other process
+        two.views.known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
         got, asked = [], []  # the shares asked for: ahead (mid-fusion) or not
 
         def count(ask):
@@ -190,7 +191,7 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
 
         for frames_k, pose in two.track(frames[:9]):
             if len(got) == 0:
-                two._segmenter.submit_share = count(two._segmenter.submit_share)
+                two.views.segmenter.submit_share = count(two.views.segmenter.submit_share)
             got.append((pose, two.diagnostics))
             assert frames_k is frames[len(got) - 1]
         assert asked.count(True) >= 7, asked  # each frame set's share asked ahead
@@ -205,7 +206,7 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
             for _, pose in two.track([frames[12], bad]):
                 got.append((pose, two.diagnostics))
         assert len(got) == 13  # the set before the bad one was fused and given
-        assert two._worker is None and two._segmenter is not None
+        assert two.views.worker is None and two.views.segmenter is not None
         assert sum(s is not None and len(s[0][0]) == 6 and s[1] is not False
                    for s in shared) >= 10, shared
         for (a, da), (b, db) in zip(expected, got, strict=False):
@@ -218,8 +219,8 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
                 np.testing.assert_array_equal(ra.colour_hands, rb.colour_hands)
                 assert rb.skin_blobs is None
             assert da.timings.keys() == db.timings.keys()
-        segmenter = two._segmenter
-    assert two._segmenter is None and segmenter._proc is None
+        segmenter = two.views.segmenter
+    assert two.views.segmenter is None and segmenter._proc is None
 
 
 def test_a_frame_of_the_wrong_kind_is_refused_naming_its_camera():
