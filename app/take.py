@@ -1,4 +1,4 @@
-"""Take directories (DESIGN section 3): write one, and read one back.
+"""Take directories (docs/design.md section 3): write one, and read one back.
 
 ::
 
@@ -25,9 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import Pose, PoseWriter, Recording
-from mocap.rig import Rig
+from mocap.model import Body, Pose, PoseWriter, Recording, Rig
 
 FOURCC = "mp4v"
 """The MPEG-4 codec every opencv-python build can write."""

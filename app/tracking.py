@@ -8,10 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.body import Body
 from mocap.engine import Diagnostics, Engine, EngineParams
-from mocap.pose import Pose
-from mocap.silhouette import Background
+from mocap.model import Body, Pose
+from mocap.views import Background
 
 
 def choose_body(take, body_path: str | None) -> Body:

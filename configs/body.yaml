@@ -1,4 +1,4 @@
-# The person's dimensions, in metres (kickcap.body, mocap/body.py documents each field).
+# The person's dimensions, in metres (kickcap.body, mocap/model/body.py documents each field).
 # One file is read by both the virtual studio's actor and the engine: measure yours.
 height: 1.70           # floor to the top of the head, standing
 head_size: 0.23        # chin to the top of the head

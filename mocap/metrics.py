@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.limbs import ik_joint, limb_circle
-from mocap.pose import JOINTS
-from mocap.pose import J as JI
+from mocap.fusion.limbs import ik_joint, limb_circle
+from mocap.model.body import Body
+from mocap.model.pose import JOINTS
+from mocap.model.pose import J as JI
 
 LIMB_CHAINS = (  # joint, root, tip, l1 field, l2 field
     ("l_elbow", "l_shoulder", "l_hand", "upper_arm", "forearm"),

@@ -21,8 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import JOINTS
+from mocap.model import JOINTS, Body
 from physics import skeleton
 from physics.bullet import pb
 from physics.config import PhysicsConfig

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, is_dataclass
 from pathlib import Path
 
-from mocap.yamlfile import read_yaml
+from mocap.model import read_yaml
 
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "physics.yaml"
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from mocap.pose import Pose
+    from mocap.model import Pose
     from physics.events import Event
     from physics.world import World
 

@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import JOINTS, Pose, Recording
+from mocap.model import JOINTS, Body, Pose, Recording
 from physics import skeleton
 from physics.config import PhysicsConfig
 from physics.events import Event, _round

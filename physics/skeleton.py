@@ -20,8 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import JOINTS, J
+from mocap.model import JOINTS, Body, J
 
 # Extra points derived from the landmarks, appended after the 14 JOINTS rows.
 EXTRA = ("mid_hip", "mid_shoulder", "l_ankle", "r_ankle")

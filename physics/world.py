@@ -24,8 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import JOINTS, Pose
+from mocap.model import JOINTS, Body, Pose
 from physics.avatar import GROUP_AVATAR, GROUP_BALL, GROUP_STATIC, Avatar, BoneStates
 from physics.ball import BallState, air_velocity_change, create_ball, read_ball
 from physics.bullet import pb

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mocap.body import Body, BodyError
-from mocap.pose import JOINTS, Pose, PoseFormatError, PoseWriter, Recording
+from mocap.model import JOINTS, Body, BodyError, Pose, PoseFormatError, PoseWriter, Recording
 
 
 def test_default_body_is_an_adult_of_170():

@@ -1,6 +1,6 @@
 """BVH export round trip: export, read back with an independent reader, FK, compare.
 
-The reader and FK here are written from the BVH format itself (not from app.bvh):
+The reader and FK here are written from the BVH format itself (not from app.export.bvh):
 channels in hierarchy order, ``world = parent_world @ R_ch1 @ R_ch2 @ R_ch3``, a
 joint at ``parent + parent_world @ (OFFSET + position channels)``, then BVH Y up
 back to kickcap Z up: (x, y, z)_bvh -> (x, -z, y).
@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 from test_retarget_truth import truth_recording
 
-from mocap.body import Body
-from mocap.pose import JOINTS, J, Pose, PoseWriter
+from mocap.model import JOINTS, Body, J, Pose, PoseWriter
 
 FPS = 15
 

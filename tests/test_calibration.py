@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from mocap.board import BoardDetector, BoardSpec
-from mocap.bundle import Observations, project
-from mocap.calibration import (
+from mocap.calibration import BoardDetector, BoardSpec
+from mocap.calibration.bundle import Observations, project
+from mocap.calibration.calibrate import (
     CalibrationError,
     calibrate,
     check_graph,
     find_floor_frame,
     initial_intrinsics,
 )
-from mocap.rig import Rig
+from mocap.model import Rig
 
 SPEC = BoardSpec(squares=(7, 5), square=0.16, marker=0.12, dictionary="DICT_4X4_50")
 TEX_PX, TEX_MARGIN = 40, 20  # board texture: pixels per square, white margin in pixels

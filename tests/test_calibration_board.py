@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from mocap.board import BoardDetector, BoardError, BoardSpec, diagnose
+from mocap.calibration import BoardDetector, BoardError, BoardSpec, diagnose
 
 SPEC = BoardSpec(squares=(7, 5), square=0.16, marker=0.12, dictionary="DICT_4X4_50")
 

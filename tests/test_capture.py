@@ -6,8 +6,8 @@ import time
 import cv2
 import numpy as np
 
-from app.capture import CameraSet
-from mocap.rig import Camera, Rig
+from app.live.capture import CameraSet
+from mocap.model import Camera, Rig
 
 
 def write_video(path, n, value, fps=15, size=(64, 48)):

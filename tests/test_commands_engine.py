@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from mocap.pose import Recording
+from mocap.model import Recording
 
 FRAMES = 20
 
@@ -17,8 +17,7 @@ FRAMES = 20
 @pytest.fixture(scope="module")
 def take(tmp_path_factory):
     from app.studio import Studio, write_take
-    from mocap.body import Body
-    from mocap.rig import Rig
+    from mocap.model import Body, Rig
 
     out = tmp_path_factory.mktemp("take")
     with Studio(Rig.load("configs/studio.yaml"), Body.default(), program="kick", seed=2) as st:
@@ -78,7 +77,7 @@ def test_bench_json_has_the_promised_fields(take, capsys):
 
 
 def test_distributed_analysis_over_zeromq_matches_the_engine(take):
-    from app.distributed import FusionServer, run_worker
+    from app.live.distributed import FusionServer, run_worker
     from app.take import Take
     from mocap.engine import Engine
 

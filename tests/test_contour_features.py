@@ -4,10 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
-from mocap.contour import k_cosine, local_maxima, lv, trace_contour
-from mocap.silhouette import Background, SilhouetteTracker, silhouette
-from mocap.top import principal_axis, remove_arms
-from mocap.views import ContourParams, curvature_maxima, lv_maxima
+from mocap.views.analyzer import ContourParams, curvature_maxima, lv_maxima
+from mocap.views.contour import k_cosine, local_maxima, lv, trace_contour
+from mocap.views.silhouette import Background, SilhouetteTracker, silhouette
+from mocap.views.top import principal_axis, remove_arms
 
 
 def star_mask(tips=5, r_out=150, r_in=55, size=400, rot=0.0):
@@ -102,7 +102,7 @@ def test_silhouette_ignores_shadow_and_noise():
 
 
 def test_foreground_reusing_its_work_arrays_gives_the_same_mask():
-    from mocap.silhouette import Scratch, SilhouetteParams, foreground
+    from mocap.views.silhouette import Scratch, SilhouetteParams, foreground
 
     rng = np.random.default_rng(1)
     plate = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
@@ -123,7 +123,7 @@ def test_colour_boxes_decide_pixels_as_the_full_test_does():
     """The boxes' shortcut gives the full test's mask, pixel for pixel: on backgrounds
     from black to white and saturated, with shadows, gain changes, noise and colours
     just either side of every threshold, for default and other settings."""
-    from mocap.silhouette import ColourBoxes, Scratch, SilhouetteParams, foreground
+    from mocap.views.silhouette import ColourBoxes, Scratch, SilhouetteParams, foreground
 
     rng = np.random.default_rng(5)
     plate = rng.integers(0, 256, (90, 120, 3), dtype=np.uint8)
@@ -155,7 +155,7 @@ def test_colour_boxes_decide_pixels_as_the_full_test_does():
 def test_silhouette_tracker_moves_out_only_the_side_a_region_touched(monkeypatch):
     """A region that jumps right past its box: the second look extends the box to the
     right only, and finds the whole image's mask."""
-    import mocap.silhouette as sil
+    import mocap.views.silhouette as sil
 
     rois = []
     whole = sil.silhouette
@@ -182,7 +182,7 @@ def test_silhouette_tracker_moves_out_only_the_side_a_region_touched(monkeypatch
 def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
     """A region moving 30 px a frame: from the third frame the box is examined once, it
     reaches ahead of the motion, and the masks are the whole image's."""
-    import mocap.silhouette as sil
+    import mocap.views.silhouette as sil
 
     calls = []
     whole = sil.silhouette
@@ -204,7 +204,7 @@ def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
 
 
 def test_silhouette_at_half_resolution_matches_within_a_pixel():
-    from mocap.silhouette import SilhouetteParams
+    from mocap.views import SilhouetteParams
 
     rng = np.random.default_rng(4)
     plate = np.full((240, 320, 3), (90, 140, 170), np.uint8)
@@ -225,7 +225,7 @@ def test_silhouette_at_half_resolution_matches_within_a_pixel():
 def test_largest_component_equals_connected_component_labelling():
     """The contour-drawn region is pixel for pixel the largest labelled component,
     holes and islands in holes included, on random blob images."""
-    from mocap.silhouette import largest_component
+    from mocap.views.silhouette import largest_component
 
     rng = np.random.default_rng(7)
     for _ in range(40):

@@ -4,12 +4,10 @@ studio's truth (which the engine never sees)."""
 import numpy as np
 import pytest
 
-from mocap import fusion
-from mocap.body import Body
 from mocap.engine import Engine, EngineParams
+from mocap.fusion import selection
 from mocap.metrics import facing_from_shoulders, landmark_errors
-from mocap.pose import JOINTS, J
-from mocap.rig import Rig
+from mocap.model import JOINTS, Body, J, Rig
 
 
 def run_studio(program, frames, params=None, drop=None):
@@ -72,7 +70,7 @@ def test_hand_in_front_of_the_torso_is_seen_by_top_and_side():
             views = d.views["l_hand"]
             # seen by the top camera and by a side camera that sees the body from the side
             lateral_cams = [c.name for c in rig.by_role("side")
-                            if abs(fusion.horizontal(c.center - mid) @ f) < 0.7]
+                            if abs(selection.horizontal(c.center - mid) @ f) < 0.7]
             assert "top" in views and set(views) & set(lateral_cams), (views, lateral_cams)
             assert d.hand_mode["l_hand"].startswith("top+side")
     assert in_front >= 10

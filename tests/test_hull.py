@@ -4,8 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from mocap import hull
-from mocap.rig import Rig
+from mocap.fusion import hull
+from mocap.model import Rig
 
 
 @pytest.fixture
@@ -144,7 +144,7 @@ def test_floor_blob_is_the_shoe(rig, yaw):
 def test_floor_blob_ankle_tells_the_heel_from_the_toe(rig, yaw):
     """A shoe box with a shank column rising from its back end: the ankle section
     lies over the heel end, and the toe is the other end, whatever the facing."""
-    from mocap.legs import heel_end
+    from mocap.fusion.legs import heel_end
 
     y = np.radians(yaw)
     ax = np.array([np.cos(y), np.sin(y), 0.0])
@@ -170,8 +170,8 @@ def test_first_hull_point_is_the_top_of_what_the_top_camera_sees(rig):
     """Two boxes stacked apart on one vertical (a raised hand over a low one): down
     the top camera's ray through them, the first point the side views all hold is
     the upper box's top."""
-    from mocap import limbs
-    from mocap.hands import first_hull_point
+    from mocap.fusion import limbs
+    from mocap.fusion.hands import first_hull_point
 
     def box(c, h):
         return np.array([c + [a, b, z] for a in (-h, h) for b in (-h, h) for z in (-h, h)])

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from mocap.fusion import left_of, select_views
-from mocap.limbs import circle_radius, ik_joint, limb_circle
-from mocap.rig import Rig
+from mocap.fusion.limbs import circle_radius, ik_joint, limb_circle
+from mocap.fusion.selection import left_of, select_views
+from mocap.model import Rig
 
 
 @pytest.mark.parametrize("seed", range(20))
@@ -67,7 +67,7 @@ def test_view_selection_for_known_facings(facing_deg, front, side):
 
 def test_refine_point_is_where_the_rays_meet():
     rng = np.random.default_rng(3)
-    from mocap.consensus import refine_point
+    from mocap.fusion.consensus import refine_point
 
     target = np.array([0.2, -0.1, 1.1])
     origins = rng.normal(size=(4, 3)) * 3.0
@@ -82,7 +82,7 @@ def test_extreme_pixel_is_the_front_of_a_shoe():
     """A shoe-like blob: the pixel farthest along 'forward' near the given point."""
     import cv2
 
-    from mocap.legs import extreme_pixel
+    from mocap.fusion.legs import extreme_pixel
 
     m = np.zeros((100, 160), np.uint8)
     cv2.ellipse(m, (80, 50), (30, 10), 0, 0, 360, 255, -1)
@@ -105,7 +105,7 @@ def _observe(rig, points):
 
 
 def test_pair_follows_priors_then_left_right_once_a_prior_is_stale():
-    from mocap.consensus import consensus_pair
+    from mocap.fusion.consensus import consensus_pair
 
     rig = _pair_rig()
     left_foot, right_foot = np.array([0.1, 0.15, 0.05]), np.array([0.1, -0.15, 0.05])
@@ -137,7 +137,7 @@ def test_pair_follows_priors_then_left_right_once_a_prior_is_stale():
 def test_proposals_made_once_serve_every_landmark_of_the_pool():
     """consensus_point on shared proposals (left and right of one pool) gives what it
     gives making them itself; proposals of another threshold are refused."""
-    from mocap.consensus import consensus_point, propose
+    from mocap.fusion.consensus import consensus_point, propose
 
     rig = _pair_rig()
     left_foot, right_foot = np.array([0.1, 0.15, 0.05]), np.array([0.1, -0.15, 0.05])
@@ -168,7 +168,7 @@ def test_proposals_made_once_serve_every_landmark_of_the_pool():
 
 
 def test_view_candidates_pool_labels_and_untracked_maxima():
-    from mocap import candidates
+    from mocap.fusion import candidates
     from mocap.views import ViewRecord
 
     rec = ViewRecord("h0", "side", found=True,
@@ -189,7 +189,7 @@ def test_view_candidates_pool_labels_and_untracked_maxima():
 def test_skin_blob_ends_are_the_long_axis_ends_away_from_the_head():
     import cv2
 
-    from mocap.colour import SkinParams, hand_candidates
+    from mocap.views.colour import SkinParams, hand_candidates
 
     skin = np.zeros((200, 200), np.uint8)
     # a forearm: a bar from (40, 150) to (120, 100), 10 px thick
@@ -211,7 +211,7 @@ def test_skin_blob_ends_are_the_long_axis_ends_away_from_the_head():
 
 
 def test_skin_far_ends_pair_each_blob_end_with_the_other():
-    from mocap.candidates import skin_far_ends
+    from mocap.fusion.candidates import skin_far_ends
 
     ends = {"a": np.array([[0.0, 0.0], [50.0, 0.0], [100.0, 100.0], [100.0, 140.0]]),
             "b": np.zeros((0, 2))}
@@ -222,7 +222,7 @@ def test_skin_far_ends_pair_each_blob_end_with_the_other():
 
 
 def test_believable_needs_views_or_the_prior():
-    from mocap.consensus import believable
+    from mocap.fusion.consensus import believable
 
     r2 = (np.array([0.0, 0.0, 1.0]), 1.0, {"h0": 0, "h1": 0})
     r3 = (np.array([0.0, 0.0, 1.0]), 1.0, {"h0": 0, "h1": 0, "h2": 0})
@@ -248,8 +248,8 @@ def _arm_ends(rig, pairs):
 def test_hand_found_at_its_elbow_moves_to_the_forearm_blob_far_end():
     """A chambered fist: the elbow sticks out backwards (the contour's tip), the
     hand is at the hip; the forearm's skin blob runs from one to the other."""
-    from mocap.consensus import consensus_point
-    from mocap.hands import beyond_elbow
+    from mocap.fusion.consensus import consensus_point
+    from mocap.fusion.hands import beyond_elbow
 
     rig = _pair_rig()
     upper = 0.29
@@ -281,7 +281,7 @@ def test_hand_found_at_its_elbow_moves_to_the_forearm_blob_far_end():
 def test_bone_line_search_breaks_ties_towards_previous_then_the_ik_bend():
     """Silhouettes that cover everything (every candidate scores 1): the previous
     joint decides, and the IK anchor, weighted more, outweighs it."""
-    from mocap.limbs import SilhouetteSet, search_bone_lines
+    from mocap.fusion.limbs import SilhouetteSet, search_bone_lines
 
     rig = _pair_rig()
     full = [np.full((c.size[1], c.size[0]), 255, np.uint8) for c in rig]
@@ -301,7 +301,7 @@ def test_bone_line_search_breaks_ties_towards_previous_then_the_ik_bend():
 def test_a_hand_found_alone_goes_to_its_own_side_of_the_body():
     """One hand seen (the other hidden): a nearer prior of the wrong hand would take
     it; the body's midline says whose it is."""
-    from mocap.consensus import consensus_pair
+    from mocap.fusion.consensus import consensus_pair
 
     rig = _pair_rig()
     side = np.array([0.0, 1.0, 0.0])  # facing +x: the subject's left is +y
@@ -321,7 +321,7 @@ def test_a_hand_found_twice_gives_one_place_to_the_top_cameras_point():
     from the side), while the top camera's tip shows a body point 45 cm above that
     neither explains: the hand whose prior that point suits takes it; a point at a
     foot, one out of reach, or hands far apart change nothing."""
-    from mocap.hands import one_for_two
+    from mocap.fusion.hands import one_for_two
 
     low, raised = np.array([-0.55, 0.4, 0.85]), np.array([-0.55, 0.3, 1.3])
     reaches = ((np.array([-0.2, 0.2, 1.45]), 0.75), (np.array([-0.2, -0.2, 1.45]), 0.75))
@@ -355,8 +355,8 @@ def test_a_hand_found_twice_gives_one_place_to_the_top_cameras_point():
 def test_a_hand_alone_far_in_front_of_the_chest_follows_its_prior_not_its_side():
     """A hand 40 cm in front of the chest, 6 cm over the midline (arms swung across):
     without the fade the side decides; with it (the engine's slope) continuity does."""
-    from mocap.consensus import consensus_pair
-    from mocap.params import EngineParams
+    from mocap.engine import EngineParams
+    from mocap.fusion.consensus import consensus_pair
 
     rig = _pair_rig()
     side = np.array([0.0, 1.0, 0.0])  # facing +x: the subject's left is +y
@@ -373,7 +373,7 @@ def test_a_hand_alone_far_in_front_of_the_chest_follows_its_prior_not_its_side()
 
 
 def test_crossed_hands_change_labels_only_far_nearer_their_priors():
-    from mocap.hands import crossed
+    from mocap.fusion.hands import crossed
 
     reach = ((np.array([0.0, 0.18, 1.4]), 0.8), (np.array([0.0, -0.18, 1.4]), 0.8))
     a, b = np.array([0.3, -0.2, 1.2]), np.array([0.3, -0.1, 0.85])

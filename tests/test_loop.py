@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from app.loop import Loop, ManualClock
+from app.live.loop import Loop, ManualClock
 
 
 def make_loop(cost_ms, frames_seen, realtime=True):

@@ -5,7 +5,7 @@ All with real PyBullet worlds; poses are made here (a leg swung about its hip)."
 import numpy as np
 import pytest
 
-from mocap.pose import JOINTS, J, Pose
+from mocap.model import JOINTS, J, Pose
 from physics.config import PhysicsConfig
 from physics.hooks import Hook
 from physics.world import World

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 from test_physics_synth import SWING, leg_fk, leg_ik, planted_toe
 
-from mocap.body import Body
-from mocap.pose import JOINTS, J
+from mocap.model import JOINTS, Body, J
 from physics import skeleton
 
 BODY = Body.default()

@@ -25,9 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import JOINTS, Pose, PoseWriter, Recording
-from mocap.pose import J as JI
+from mocap.model import JOINTS, Body, Pose, PoseWriter, Recording
+from mocap.model import J as JI
 from physics.skeleton import ankle_to_toe
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -8,7 +8,7 @@ from test_physics_synth import kick_pose, poses
 
 from app.render import FollowCamera, SceneRenderer
 from app.render.scene import SUN
-from mocap.body import Body
+from mocap.model import Body
 from physics.world import World
 
 W, H = 320, 180

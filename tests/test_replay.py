@@ -10,8 +10,7 @@ import pytest
 from test_physics_synth import kick_pose, poses, write
 
 from app.cli import main
-from mocap.body import Body
-from mocap.pose import J, Recording
+from mocap.model import Body, J, Recording
 from physics.replay import replay, resample
 
 KICK = "assets/recordings/kick_synthetic.jsonl"

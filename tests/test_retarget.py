@@ -7,9 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 from test_retarget_truth import truth_recording
 
-from mocap.body import Body
-from mocap.pose import JOINTS, J
-from mocap.retarget import (
+from mocap.model import JOINTS, Body, J
+from mocap.puppet.retarget import (
     BONES,
     B,
     Retargeter,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mocap.smoothing import OneEuro, OneEuroParams, OneEuroState, alpha, one_euro_step
+from mocap.puppet.smoothing import OneEuro, OneEuroParams, OneEuroState, alpha, one_euro_step
 
 FPS = 15.0
 

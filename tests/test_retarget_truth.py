@@ -1,7 +1,7 @@
 """Truth-like landmark recordings for the retargeting and BVH tests (seeded).
 
 Built directly from the body's dimensions with their own geometry (independent of
-``mocap.retarget``), the way the virtual studio's actor is: a pelvis, a chest joint at
+``mocap.puppet.retarget``), the way the virtual studio's actor is: a pelvis, a chest joint at
 0.49 of the trunk that bends and twists, shoulders and neck at mid-shoulder, arms
 and legs at varied angles, an ankle whose angle changes the knee-to-toe distance.
 Segment lengths equal the body's: |shoulder - elbow| = upper_arm, |elbow - hand tip| =
@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mocap.body import Body
-from mocap.pose import JOINTS, J
+from mocap.model import JOINTS, Body, J
 
 CHEST = 0.49
 

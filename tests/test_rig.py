@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import yaml
 
-from mocap.geometry import closest_point_midpoint
-from mocap.rig import Camera, Rig, RigError
+from mocap.model import Camera, Rig, RigError
+from mocap.model.geometry import closest_point_midpoint
 
 
 def random_rig(rng: np.random.Generator, n: int = 5, distort: bool = True) -> Rig:

@@ -7,9 +7,7 @@ from app.studio.motion import MotionError
 from app.studio.program import Program, load_clip, parse_program
 from app.studio.scene import Scene, SceneError
 from app.studio.skeleton import Skeleton
-from mocap.body import Body
-from mocap.pose import J
-from mocap.rig import Rig
+from mocap.model import Body, J, Rig
 
 CLIPS = ["kick", "walk", "run", "punch", "spinkick", "dance_a", "dance_b", "jump", "sweep"]
 

@@ -5,9 +5,7 @@ import numpy as np
 import pytest
 
 from app.studio import Studio
-from mocap.body import Body
-from mocap.pose import JOINTS
-from mocap.rig import Rig
+from mocap.model import JOINTS, Body, Rig
 
 PROGRAM = "kick,walk,punch,sweep,dance_a"
 

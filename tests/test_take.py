@@ -9,8 +9,7 @@ import pytest
 from app.cli import main
 from app.studio import Studio, write_take
 from app.take import Take, TakeError
-from mocap.body import Body
-from mocap.rig import Rig
+from mocap.model import Body, Rig
 
 SECONDS = 0.4  # 6 frames at 15 fps
 

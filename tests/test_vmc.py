@@ -13,11 +13,10 @@ from test_retarget import t_pose
 from test_retarget_truth import truth_recording
 
 from app.commands.stream import ReplaySource
-from app.loop import ManualClock
-from app.vmc import MAX_BYTES, VmcSender, pack, parse_target, run_stream, unity_rotation
-from mocap.body import Body
-from mocap.pose import J, Pose, PoseWriter, Recording
-from mocap.retarget import BONES, Skeleton
+from app.export.vmc import MAX_BYTES, VmcSender, pack, parse_target, run_stream, unity_rotation
+from app.live.loop import ManualClock
+from mocap.model import Body, J, Pose, PoseWriter, Recording
+from mocap.puppet import BONES, Skeleton
 
 # Unity's HumanBodyBones (the body part; fingers, eyes, jaw, toes left out)
 HUMAN_BODY_BONES = {
@@ -152,7 +151,7 @@ def test_python_osc_server_reads_every_message(receiver):
 
 def test_pack_keeps_order_and_size():
     sk = Skeleton.from_body(BODY)
-    from app.vmc import frame_messages
+    from app.export.vmc import frame_messages
 
     msgs = frame_messages(sk, np.zeros(3), np.tile(np.eye(3), (19, 1, 1)), 0.0, True)
     for limit in (200, 600, MAX_BYTES):
@@ -192,7 +191,7 @@ def test_stream_errors_are_clear(kickcap, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "app.studio", None)  # not importable
     assert kickcap(["stream", "--source", "studio"]) == 1
     assert "virtual studio" in capsys.readouterr().err
-    monkeypatch.setitem(sys.modules, "app.capture", None)
+    monkeypatch.setitem(sys.modules, "app.live.capture", None)
     rig = tmp_path / "rig.yaml"
     rig.write_text("fps: 15\ncameras: []\n")
     assert kickcap(["stream", "--source", "rig", str(rig)]) == 1

@@ -36,7 +36,7 @@ def display():
 
 WINDOW_SCRIPT = """
 import numpy as np
-from app.window import Window
+from app.render.window import Window
 
 win = Window("test", size=(320, 240))
 pic = np.zeros((240, 320, 3), np.uint8)

@@ -2,7 +2,7 @@
 
 Frames come from the virtual studio (or ``--take``), rendered once before timing. Each
 frame set goes through the whole engine, twice: as a sequence (``engine_ms``, what
-``kickcap track`` gets: :meth:`~mocap.engine.Engine.track` segments the next frame set
+``kickcap track`` gets: :meth:`~mocap.engine.engine.Engine.track` segments the next frame set
 in the analysis process while this one is fused) and one frame set at a time
 (``process_ms``: the latency, what the live loop gets). Per-stage times come from the
 engine's own diagnostics in the sequence (summed over views, wherever they ran). The
@@ -17,9 +17,8 @@ import time
 
 import numpy as np
 
-from mocap.body import Body
 from mocap.engine import LIMB_METHODS, Engine, EngineParams
-from mocap.rig import Rig
+from mocap.model import Body, Rig
 
 STAGES = ("silhouette", "contour", "features", "top", "fusion", "limbs")
 

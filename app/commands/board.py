@@ -48,7 +48,7 @@ def png_with_dpi(png: bytes, dpi: float) -> bytes:
 
 
 def _spec(args):
-    from mocap.board import BoardError, BoardSpec
+    from mocap.calibration import BoardError, BoardSpec
 
     spec = BoardSpec.load(args.spec or DEFAULT_SPEC)
     data = spec.to_dict()

@@ -8,7 +8,7 @@ camera and some side cameras see it: that frame defines the world. Its origin is
 top-left corner of the printed squares (the caption is along the bottom edge), X runs
 along the top edge to the right, Z points up and Y from the bottom edge to the top
 edge; lay that corner at the studio centre with the top edge along the world X you
-want. The math is in :mod:`mocap.calibration`; this module reads frames, reports, and
+want. The math is in :mod:`mocap.calibration.calibrate`; this module reads frames, reports, and
 draws ``--sheet``.
 """
 
@@ -28,7 +28,7 @@ def register(sub) -> None:
     p = sub.add_parser("calibrate", help="calibrate a camera rig from views of a ChArUco board")
     p.add_argument("calib_dir", help="folder of <camera>.mp4 or <camera>/NNNNNN.png")
     p.add_argument("--board", required=True, help="board spec YAML (kickcap board writes it)")
-    p.add_argument("--out", required=True, help="rig YAML to write (DESIGN section 3)")
+    p.add_argument("--out", required=True, help="rig YAML to write (docs/design.md section 3)")
     p.add_argument("--floor", type=int, help="frame with the board flat on the floor, "
                    "printed side up; the world origin is its top-left square corner, X along "
                    "its top edge, Z up (default: the lowest, flattest board found)")
@@ -123,7 +123,7 @@ def detect_all(sources: dict[str, Path], spec, step: int, progress: bool):
     camera -> (frame, image) with the most corners (or a sample frame); samples
     camera -> a few images, for diagnosis.
     """
-    from mocap.board import BoardDetector
+    from mocap.calibration import BoardDetector
 
     detector = BoardDetector(spec)
     detections, sizes, best, samples = {}, {}, {}, {}
@@ -162,7 +162,7 @@ def detect_all(sources: dict[str, Path], spec, step: int, progress: bool):
 
 
 def parse_roles(text: str | None, names: list[str]) -> dict[str, str]:
-    from mocap.rig import ROLES
+    from mocap.model import ROLES
 
     roles = {}
     for item in filter(None, (s.strip() for s in (text or "").split(","))):
@@ -179,8 +179,8 @@ def parse_roles(text: str | None, names: list[str]) -> dict[str, str]:
 
 
 def run(args) -> int:
-    from mocap.board import BoardSpec, diagnose, marker_ratio
     from mocap.calibration import CalibrationError, calibrate
+    from mocap.calibration.board import BoardSpec, diagnose, marker_ratio
 
     spec = BoardSpec.load(args.board)
     if args.step < 1:

@@ -41,7 +41,7 @@ def register(sub) -> None:
 def score(poses, truths) -> dict:
     """Engine error against the studio truth: per landmark group, median and p95 mm."""
     from mocap.metrics import landmark_errors
-    from mocap.pose import JOINTS
+    from mocap.model import JOINTS
 
     est = np.stack([p.positions for p in poses])
     gt = np.stack([t.positions for t in truths])[: len(est)]
@@ -66,14 +66,12 @@ def score(poses, truths) -> dict:
 def run(args) -> int:
     import cv2
 
-    from app.loop import Loop, ManualClock, RealClock
+    from app.live.loop import Loop, ManualClock, RealClock
+    from app.live.session import Session, VideoSink
     from app.render.scene import SceneRenderer
-    from app.session import Session, VideoSink
     from app.studio.process import StudioProcess
-    from mocap.body import Body
     from mocap.engine import Engine, EngineParams
-    from mocap.pose import PoseWriter
-    from mocap.rig import Rig
+    from mocap.model import Body, PoseWriter, Rig
     from physics.config import PhysicsConfig
     from physics.world import World
 
@@ -108,7 +106,7 @@ def run(args) -> int:
             window.show(picture)
 
     if args.window:
-        from app.window import Window
+        from app.render.window import Window
 
         window = Window("kickcap demo")
     clock = ManualClock() if args.offline else RealClock()

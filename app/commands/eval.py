@@ -9,8 +9,8 @@ import numpy as np
 from app.tracking import choose_body, engine_for, run_take
 from mocap.engine import LIMB_METHODS, EngineParams
 from mocap.metrics import LIMB_CHAINS, ik_limbs, landmark_errors, summarize
-from mocap.pose import JOINTS, Recording
-from mocap.pose import J as JI
+from mocap.model import JOINTS, Recording
+from mocap.model import J as JI
 
 
 def register(sub) -> None:

@@ -1,7 +1,7 @@
 """``kickcap export POSES.jsonl --bvh OUT.bvh``: a pose recording as a BVH file.
 
-The recording is retargeted onto the body's skeleton (:mod:`mocap.retarget`) and
-written as BVH (:mod:`app.bvh`: Y up, metres, ZXY Euler channels), which Blender's
+The recording is retargeted onto the body's skeleton (:mod:`mocap.puppet.retarget`) and
+written as BVH (:mod:`app.export.bvh`: Y up, metres, ZXY Euler channels), which Blender's
 importer reads with its defaults. Smoothing is off unless ``--smooth`` is given.
 The command reports how far the skeleton's forward kinematics lie from the input's
 landmarks (zero for a recording whose bone lengths are the body file's).
@@ -13,15 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import Recording
-from mocap.retarget import Skeleton, forward, landmarks, retarget
-from mocap.smoothing import OneEuro, OneEuroParams
+from mocap.model import Body, Recording
+from mocap.puppet import OneEuro, OneEuroParams
+from mocap.puppet.retarget import Skeleton, forward, landmarks, retarget
 
 
 def register(sub) -> None:
     p = sub.add_parser("export", help="export a pose recording as BVH (for Blender)")
-    p.add_argument("poses", help="pose recording (JSON Lines, DESIGN section 3)")
+    p.add_argument("poses", help="pose recording (JSON Lines, docs/design.md section 3)")
     p.add_argument("--bvh", required=True, help="BVH file to write")
     p.add_argument("--fps", type=float,
                    help="frame rate of the BVH (default: the recording's; another rate "
@@ -71,7 +70,7 @@ def fk_distance(skeleton: Skeleton, motion, positions: np.ndarray) -> np.ndarray
 
 
 def run(args) -> int:
-    from app.bvh import frame_indices, write_bvh
+    from app.export.bvh import frame_indices, write_bvh
 
     path = Path(args.poses)
     rec = Recording.load(path)

@@ -3,7 +3,7 @@
 The paper's workflow: step out of view (the empty scene is captured as the
 background, or ``--background DIR`` gives the plates), stand in the initial pose
 (arms spread, facing the side cameras), then play. Each camera has a grabber thread
-keeping its newest frame (``app.capture``); the inter-camera skew is measured and
+keeping its newest frame (``app.live.capture``); the inter-camera skew is measured and
 shown; a camera that stops delivering is reported and the loop goes on with the
 others. ``--record poses.jsonl`` writes the poses as they come.
 """
@@ -35,14 +35,12 @@ def register(sub) -> None:
 def run(args) -> int:
     import cv2
 
-    from app.capture import CameraSet, capture_plates, load_plates
-    from app.loop import Loop, RealClock
+    from app.live.capture import CameraSet, capture_plates, load_plates
+    from app.live.loop import Loop, RealClock
+    from app.live.session import Session
     from app.render.scene import SceneRenderer
-    from app.session import Session
-    from mocap.body import Body
     from mocap.engine import Engine
-    from mocap.pose import PoseWriter
-    from mocap.rig import Rig
+    from mocap.model import Body, PoseWriter, Rig
     from physics.config import PhysicsConfig
     from physics.world import World
 
@@ -66,7 +64,7 @@ def run(args) -> int:
         if args.record:
             writer = PoseWriter(args.record, fps=rig.fps, source=f"kickcap play {args.rig}")
         if args.window:
-            from app.window import Window
+            from app.render.window import Window
 
             window = Window("kickcap play")
         stopped_seen: set[str] = set()

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from mocap.rig import Rig
+from mocap.model import Rig
 
 
 def register(sub) -> None:
     p = sub.add_parser("rig", help="check a rig file and print its cameras")
-    p.add_argument("path", help="rig YAML (DESIGN section 3)")
+    p.add_argument("path", help="rig YAML (docs/design.md section 3)")
     p.set_defaults(func=run)
 
 

@@ -5,12 +5,12 @@ Sources (``--source KIND [ARG]``):
 - ``take TAKE_DIR``: replay the take's ``truth.jsonl`` (or ``--poses FILE``, any pose
   recording) at the 15 fps clock; ``--loop`` repeats it.
 - ``studio``: the virtual studio (``app.studio.Studio``) rendered live and seen
-  through the engine (``mocap.engine.Engine``), the rig ``configs/studio.yaml``.
+  through the engine (``mocap.engine.engine.Engine``), the rig ``configs/studio.yaml``.
 - ``rig RIG.yaml``: live cameras (each camera's ``device``) through the engine; the
   empty scene is taken from ``--background DIR`` or captured at start.
 
 Bundles go to ``--vmc`` (default 127.0.0.1:39539, the VMC receivers' port); the
-conversion to Unity's axes is in :mod:`app.vmc`. One Euro smoothing is on (see
+conversion to Unity's axes is in :mod:`app.export.vmc`. One Euro smoothing is on (see
 ``--no-smooth``, ``--min-cutoff``, ``--beta``).
 """
 
@@ -20,8 +20,7 @@ import sys
 from pathlib import Path
 
 from app.commands.export import add_smoothing_args, smoothing_params
-from mocap.body import Body
-from mocap.pose import Pose, Recording
+from mocap.model import Body, Pose, Recording
 
 STUDIO_RIG = Path(__file__).resolve().parents[2] / "configs" / "studio.yaml"
 KINDS = ("take", "studio", "rig")
@@ -42,7 +41,7 @@ class ReplaySource:
     """
 
     def __init__(self, recording: Recording, fps: float, loop: bool = False) -> None:
-        from app.bvh import frame_indices
+        from app.export.bvh import frame_indices
 
         if len(recording) == 0:
             raise ValueError(f"{recording.path}: the recording has no frames to stream")
@@ -92,14 +91,14 @@ def _engine_class():
     try:
         from mocap.engine import Engine
     except ImportError as err:
-        raise SourceUnavailable(f"the engine (mocap.engine.Engine) cannot be imported: "
+        raise SourceUnavailable(f"the engine (mocap.engine.engine.Engine) cannot be imported: "
                                 f"{err}") from None
     return Engine
 
 
 def studio_source(body: Body, program: str, seed: int, rig_path: str | None) -> EngineSource:
     """The virtual studio seen through the engine (both imported only now)."""
-    from mocap.rig import Rig
+    from mocap.model import Rig
 
     try:
         from app.studio import Studio
@@ -120,12 +119,12 @@ def studio_source(body: Body, program: str, seed: int, rig_path: str | None) -> 
 
 def rig_source(rig_path: str, body: Body, background: str | None, clock) -> EngineSource:
     """Live cameras (the rig's ``device`` fields) through the engine."""
-    from mocap.rig import Rig
+    from mocap.model import Rig
 
     try:
-        from app.capture import CameraSet, capture_plates, load_plates
+        from app.live.capture import CameraSet, capture_plates, load_plates
     except ImportError as err:
-        raise SourceUnavailable(f"--source rig: live capture (app.capture) cannot be "
+        raise SourceUnavailable(f"--source rig: live capture (app.live.capture) cannot be "
                                 f"imported: {err}") from None
     Engine = _engine_class()
     rig = Rig.load(rig_path)
@@ -203,9 +202,9 @@ def make_source(kind: str, arg: str | None, args, clock):
 
 
 def run(args) -> int:
-    from app.loop import RealClock
-    from app.vmc import VmcSender, parse_target, run_stream
-    from mocap.retarget import Skeleton
+    from app.export.vmc import VmcSender, parse_target, run_stream
+    from app.live.loop import RealClock
+    from mocap.puppet import Skeleton
 
     host, port = parse_target(args.vmc)
     kind, arg = parse_source(args)

@@ -88,8 +88,7 @@ def run(args) -> int:
 
 def _studio(args):
     from app.studio import Studio
-    from mocap.body import Body
-    from mocap.rig import Rig
+    from mocap.model import Body, Rig
 
     rig = Rig.load(args.rig)
     body = Body.load(args.body) if args.body else Body.default()

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from app.tracking import choose_body, engine_for, run_take
 from mocap.engine import LIMB_METHODS, EngineParams
-from mocap.pose import PoseWriter
+from mocap.model import PoseWriter
 
 
 def register(sub) -> None:
     p = sub.add_parser("track", help="estimate poses from a take directory")
-    p.add_argument("take", help="take directory (DESIGN section 3)")
+    p.add_argument("take", help="take directory (docs/design.md section 3)")
     p.add_argument("--out", required=True, help="pose recording to write (JSON Lines)")
     p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method,
@@ -39,8 +39,8 @@ def run(args) -> int:
             out.write(pose)
             lost += diag.lost
             if args.debug_video:
-                from app.overlay import debug_picture
-                from app.session import VideoSink
+                from app.live.session import VideoSink
+                from app.render.overlay import debug_picture
 
                 pic = debug_picture(frames, diag, f"frame {pose.frame}  facing "
                                     f"{diag.facing_deg:.0f} deg  hands {diag.hand_mode}")

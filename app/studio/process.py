@@ -15,7 +15,7 @@ from multiprocessing import shared_memory
 
 import numpy as np
 
-from mocap.pose import Pose
+from mocap.model import Pose
 
 
 def _child(conn, rig_dict, body_dict, program, seed, shm_name, shape, lp_threads) -> None:
@@ -24,8 +24,7 @@ def _child(conn, rig_dict, body_dict, program, seed, shm_name, shape, lp_threads
     if lp_threads is not None:  # Mesa llvmpipe's render threads in this process
         os.environ["LP_NUM_THREADS"] = str(lp_threads)
     from app.studio import Studio
-    from mocap.body import Body
-    from mocap.rig import Rig
+    from mocap.model import Body, Rig
 
     rig, body = Rig.from_dict(rig_dict), Body.from_dict(body_dict)
     shm = shared_memory.SharedMemory(name=shm_name)

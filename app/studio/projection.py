@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from mocap.rig import Camera
+from mocap.model import Camera
 
 NEAR, FAR = 0.05, 40.0
 """Clip planes of every camera, metres."""

@@ -38,7 +38,7 @@ from app.studio.projection import (
 )
 from app.studio.room import Surface
 from app.studio.scene import Scene
-from mocap.rig import Rig
+from mocap.model import Rig
 
 ACTOR_PAD = 0.16
 """Metres added around the joints' box to hold the body surface."""

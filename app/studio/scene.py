@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from mocap.yamlfile import read_yaml
+from mocap.model import read_yaml
 
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "configs" / "scene.yaml"
 

@@ -26,8 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mocap.body import Body
-from mocap.pose import JOINTS
+from mocap.model import JOINTS, Body
 
 BONES = (
     "root",
@@ -142,7 +141,7 @@ class Skeleton:
         return (W[0], P[0]) if single else (W, P)
 
     def landmarks(self, W: np.ndarray, P: np.ndarray) -> np.ndarray:
-        """The 14 kickcap landmarks (DESIGN section 3) from bone frames.
+        """The 14 kickcap landmarks (docs/design.md section 3) from bone frames.
 
         Args:
             W: (..., 13, 3, 3), P: (..., 13, 3) from :meth:`forward`.

@@ -27,9 +27,7 @@ from app.studio.render import Renderer, bone_matrices
 from app.studio.room import build_room
 from app.studio.scene import Scene
 from app.studio.skeleton import Skeleton
-from mocap.body import Body
-from mocap.pose import JOINTS, Pose
-from mocap.rig import Rig
+from mocap.model import JOINTS, Body, Pose, Rig
 
 
 class Studio:
@@ -47,7 +45,7 @@ class Studio:
     Attributes:
         frame: index of the frame last returned (-1 before the first).
         t: its time, seconds (``frame / rig.fps``; NaN before the first).
-        truth: its :class:`~mocap.pose.Pose` (confidence 1), or None before the first.
+        truth: its :class:`~mocap.model.pose.Pose` (confidence 1), or None before the first.
     """
 
     def __init__(

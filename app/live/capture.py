@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mocap.rig import Rig
+from mocap.model import Rig
 
 
 @dataclass
@@ -179,7 +179,7 @@ def load_plates(folder: str | Path, rig: Rig) -> dict[str, np.ndarray]:
 def capture_plates(cameras: CameraSet, clock, seconds: float = 2.0, samples: int = 15
                    ) -> dict[str, np.ndarray]:
     """The empty scene: per camera, the per-pixel median of ``samples`` frames taken
-    over ``seconds`` (``clock`` has ``now()`` and ``sleep_until(t)``, see app.loop)."""
+    over ``seconds`` (``clock`` has ``now()`` and ``sleep_until(t)``, see app.live.loop)."""
     shots: dict[str, list] = {}
     start = clock.now()
     for k in range(samples):

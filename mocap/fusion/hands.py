@@ -3,7 +3,7 @@
 In order, each step only for what the one before left unfound:
 
 1. the views' labelled hand tips, pooled and assigned as a pair
-   (:func:`mocap.consensus.consensus_pair`: priors, left/right of the facing, a hand
+   (:func:`mocap.fusion.consensus.consensus_pair`: priors, left/right of the facing, a hand
    found alone on its own side of the mid-shoulders);
 2. the ends of skin-coloured blobs (a hand in front of the body is off the contour),
    as a pair when both hands are missing;
@@ -12,7 +12,7 @@ In order, each step only for what the one before left unfound:
 4. a hand only the top camera sees: the topmost body point down its ray
    (:func:`first_hull_point`).
 
-A result is as :func:`mocap.consensus.consensus_point` returns: ``(point (3,), RMS px,
+A result is as :func:`mocap.fusion.consensus.consensus_point` returns: ``(point (3,), RMS px,
 {camera: candidate index})``, or None. Pure functions of the frame's records, the
 silhouettes and the previous pose.
 """
@@ -24,13 +24,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mocap import candidates, consensus, fusion, limbs
-from mocap.body import Body
-from mocap.rig import Camera, Rig
-from mocap.views import ViewRecord
+from mocap.fusion import candidates, consensus, limbs, selection
+from mocap.model.body import Body
+from mocap.model.rig import Camera, Rig
+from mocap.views.analyzer import ViewRecord
 
 if TYPE_CHECKING:
-    from mocap.params import EngineParams
+    from mocap.engine.params import EngineParams
 
 HANDS = ("l_hand", "r_hand")
 
@@ -47,7 +47,7 @@ def rule_line(top: Camera | None, top_rec: ViewRecord | None, body: Body,
     direction as a 2D pixel vector (None without a top view or a trunk) and the
     distance (px) from the facing line under which a hand goes to the top + side pair
     (``width`` shoulder widths)."""
-    limit = width * fusion.shoulder_pixels(top, body, body.shoulder_z) if top is not None \
+    limit = width * selection.shoulder_pixels(top, body, body.shoulder_z) if top is not None \
         else 0.0
     if top_rec is None or not np.all(np.isfinite(mid_hip)):
         return None, limit
@@ -81,7 +81,7 @@ def find_hands(
     reaches = tuple((shoulders[k], reach_arm, fold_arm) for k in range(2))
     avoid = (np.vstack([shoulders, feet]), np.array([fold_arm, fold_arm, 0.15, 0.15]))
     facing_px, limit = rule
-    left = fusion.left_of(facing)
+    left = selection.left_of(facing)
     mid_sh = shoulders.mean(axis=0)
 
     def believe(k, r, prior):
@@ -93,7 +93,7 @@ def find_hands(
         if facing_px is None or set(r[2]) != {top.name, selected_side}:
             return False
         tip = top.project(r[0][None])[0]
-        return fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit
+        return selection.hand_to_facing_line(top_rec, tip, facing_px) < limit
 
     pools, labels = candidates.labelled(records, HANDS)
     hands = list(consensus.consensus_pair(rig, pools, thr, priors, reaches, avoid, labels=labels,
@@ -216,7 +216,7 @@ def first_hull_point(
     the ray falls from ``z_top`` to ``z_bottom`` metres) that the other views'
     silhouettes all hold, for ``run`` samples ``step`` metres apart in a row: what that
     pixel shows, seen from above, is the topmost body there. ``inside``: (K, 3) points
-    -> (C, K) bool, as :meth:`mocap.limbs.SilhouetteSet.inside` for the other views.
+    -> (C, K) bool, as :meth:`mocap.fusion.limbs.SilhouetteSet.inside` for the other views.
     None when the ray never enters."""
     o, d = camera.ray(np.asarray(pixel, np.float64)[None])
     o, d = o[0], d[0]

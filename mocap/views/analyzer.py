@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap.colour import SkinParams, blob_ends, skin_blobs, skin_mask
-from mocap.contour import (
+from mocap.views.colour import SkinParams, blob_ends, skin_blobs, skin_mask
+from mocap.views.contour import (
     Contour,
     circular_smooth,
     convex_sign,
@@ -24,8 +24,8 @@ from mocap.contour import (
     lv,
     trace_contour,
 )
-from mocap.silhouette import Background, SilhouetteParams, SilhouetteTracker
-from mocap.top import OPEN_ITERATIONS, principal_axis, remove_arms
+from mocap.views.silhouette import Background, SilhouetteParams, SilhouetteTracker
+from mocap.views.top import OPEN_ITERATIONS, principal_axis, remove_arms
 
 SIDE_FEATURES = ("head", "l_hand", "r_hand", "l_foot", "r_foot")
 TOP_FEATURES = ("l_hand", "r_hand")
@@ -105,12 +105,12 @@ def view_hints(camera, positions: np.ndarray) -> dict[str, np.ndarray | None]:
     """Where a pose's features fall in one view: the analysis hints.
 
     Args:
-        camera: a :class:`mocap.rig.Camera`.
+        camera: a :class:`mocap.model.rig.Camera`.
         positions: (14, 3) float64 pose, metres world (NaN rows allowed).
     Returns:
         feature name -> (2,) pixel, or None when unknown or behind the camera.
     """
-    from mocap.pose import J
+    from mocap.model.pose import J
 
     names = TOP_FEATURES if camera.role == "top" else SIDE_FEATURES
     px = camera.project(positions[[J[n] for n in names]])

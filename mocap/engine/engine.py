@@ -1,27 +1,27 @@
-"""The engine: camera images in, a 3D :class:`~mocap.pose.Pose` out.
+"""The engine: camera images in, a 3D :class:`~mocap.model.pose.Pose` out.
 
 ``Engine(rig, body, backgrounds).process({camera: image}) -> Pose``. Per frame:
 
-1. each camera's :class:`~mocap.views.ViewAnalyzer` turns its image into a
-   :class:`~mocap.views.ViewRecord` (silhouette, contour, Lv maxima, labelled
+1. each camera's :class:`~mocap.views.analyzer.ViewAnalyzer` turns its image into a
+   :class:`~mocap.views.analyzer.ViewRecord` (silhouette, contour, Lv maxima, labelled
    features; the top camera also the arm-free region and its principal axis), guided
    by hints: the previous pose projected into that view;
-2. the trunk and its facing (:mod:`mocap.trunk`, from the visual hull of
-   :mod:`mocap.hull` or the paper's top view) place shoulders, hips and the head;
-3. the views' candidates (:mod:`mocap.candidates`) are triangulated by consensus
-   (:mod:`mocap.consensus`) in the views the paper's geometry selects
-   (:mod:`mocap.fusion`): the feet (:func:`mocap.legs.find_feet`) and the hands
-   (:mod:`mocap.hands`);
-4. the legs and arms are finished (:mod:`mocap.legs`: toe tips, elbows and knees on
-   their circles, :mod:`mocap.limbs`), the legs in the analysis process when there is
-   one (:mod:`mocap.workers`).
+2. the trunk and its facing (:mod:`mocap.fusion.trunk`, from the visual hull of
+   :mod:`mocap.fusion.hull` or the paper's top view) place shoulders, hips and the head;
+3. the views' candidates (:mod:`mocap.fusion.candidates`) are triangulated by consensus
+   (:mod:`mocap.fusion.consensus`) in the views the paper's geometry selects
+   (:mod:`mocap.fusion.selection`): the feet (:func:`mocap.fusion.legs.find_feet`) and the hands
+   (:mod:`mocap.fusion.hands`);
+4. the legs and arms are finished (:mod:`mocap.fusion.legs`: toe tips, elbows and knees on
+   their circles, :mod:`mocap.fusion.limbs`), the legs in the analysis process when there is
+   one (:mod:`mocap.engine.workers`).
 
 Over a sequence, :meth:`Engine.track` gives the same poses faster: with the analysis
 process, that process segments the next frame set (step 1 without the hints) while
 this one labels and fuses the current one. Where step 1 runs is
-:class:`mocap.analysis.ViewAnalysis`'s.
+:class:`mocap.engine.analysis.ViewAnalysis`'s.
 
-Settings are :class:`mocap.params.EngineParams`. The engine sees only images, the rig
+Settings are :class:`mocap.engine.params.EngineParams`. The engine sees only images, the rig
 and the body file. State across frames: the
 analyzers' previous contour positions, the previous pose and its velocity, the facing
 direction and which feet were lost.
@@ -35,19 +35,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap import consensus, fusion, hull, legs, limbs, trunk
-from mocap import hands as hands_mod
-from mocap.analysis import ViewAnalysis
-from mocap.body import Body
-from mocap.hands import HANDS
-from mocap.legs import FEET
+from mocap.engine.analysis import ViewAnalysis
+from mocap.engine.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
+from mocap.fusion import consensus, hull, legs, limbs, selection, trunk
+from mocap.fusion import hands as hands_mod
+from mocap.fusion.hands import HANDS
+from mocap.fusion.legs import FEET
 from mocap.metrics import LIMB_CHAINS
-from mocap.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
-from mocap.pose import JOINTS, Pose
-from mocap.pose import J as JI
-from mocap.rig import Rig
-from mocap.silhouette import SilhouetteParams
-from mocap.views import SIDE_FEATURES, TOP_FEATURES, ViewRecord
+from mocap.model.body import Body
+from mocap.model.pose import JOINTS, Pose
+from mocap.model.pose import J as JI
+from mocap.model.rig import Rig
+from mocap.views.analyzer import SIDE_FEATURES, TOP_FEATURES, ViewRecord
+from mocap.views.silhouette import SilhouetteParams
 
 
 @dataclass
@@ -118,7 +118,7 @@ class Engine:
         self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,
                                   self.params.threads, silhouette_params)
         arc = np.mean([c.center for c in sides], axis=0)
-        self.arc_direction = fusion.horizontal(arc)  # the initial pose faces the arc
+        self.arc_direction = selection.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
@@ -168,7 +168,7 @@ class Engine:
             return start
         if mid_hip is None or not np.all(np.isfinite(mid_hip)):
             return None
-        return mid_hip + self.body.shoulder_height * fusion.UP
+        return mid_hip + self.body.shoulder_height * selection.UP
 
     def _grid(self) -> tuple | None:
         """The trunk grid's ``(start, radius)`` for the analysis to sample (the last
@@ -178,10 +178,10 @@ class Engine:
 
     def analyze(self, frames: dict[str, np.ndarray | None]) -> dict[str, ViewRecord]:
         """Per-camera analysis (the paper's HPM/TPM) of one synchronised frame set
-        (:class:`mocap.analysis.ViewAnalysis`).
+        (:class:`mocap.engine.analysis.ViewAnalysis`).
 
         Each camera's step is independent; the hints are the previous pose projected,
-        so this could run in another process (see :mod:`app.distributed`). With the
+        so this could run in another process (see :mod:`app.live.distributed`). With the
         analysis process, the silhouettes are also sampled on the trunk's hull grid
         (where the last torso was), which :meth:`fuse` then needs only to combine.
         """
@@ -325,7 +325,7 @@ class Engine:
                                            prm.round_below)
         facing = self.facing
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
-        choice = fusion.select_views(rig, mid_hip, facing, side_found)
+        choice = selection.select_views(rig, mid_hip, facing, side_found)
         diag.front, diag.side = choice.front, choice.side
         put("head", trunk.find_head(
             rig, records, side_found, prev[JI["head"]] if prev is not None else None,
@@ -399,7 +399,7 @@ class Engine:
             tip = top_rec.features.get(hand) if top_rec is not None else None
             rule = "front"
             if tip is not None and facing_px is not None and \
-                    fusion.hand_to_facing_line(top_rec, tip, facing_px) < limit:
+                    selection.hand_to_facing_line(top_rec, tip, facing_px) < limit:
                 rule = "top+side"
             # ... and the consensus takes every view that agrees
             mode = "none"

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.fusion import UP
-from mocap.geometry import closest_point_midpoint, cross
-from mocap.rig import Rig
+from mocap.fusion.selection import UP
+from mocap.model.geometry import closest_point_midpoint, cross
+from mocap.model.rig import Rig
 
 
 def in_reach(points: np.ndarray, reach: tuple | None) -> np.ndarray:

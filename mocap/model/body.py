@@ -11,9 +11,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from mocap.yamlfile import read_yaml
+from mocap.model.yamlfile import read_yaml
 
-DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "body.yaml"
+DEFAULT_PATH = Path(__file__).resolve().parents[2] / "configs" / "body.yaml"
 
 
 class BodyError(ValueError):

@@ -1,16 +1,16 @@
 """Where each camera's analysis of a frame set runs (thin state around
-:class:`~mocap.views.ViewAnalyzer`), for :class:`mocap.engine.Engine`.
+:class:`~mocap.views.analyzer.ViewAnalyzer`), for :class:`mocap.engine.engine.Engine`.
 
 Three ways, by the engine's settings and how it is called:
 
 - in this process, on ``threads`` threads (``processes=1``);
 - one frame set at a time (:meth:`ViewAnalysis.analyze` with ``processes=2``): the top
   camera and every other side camera in a child process (:func:`child_share`,
-  :class:`~mocap.workers.ViewWorker`), the others here, each process sampling its own
+  :class:`~mocap.engine.workers.ViewWorker`), the others here, each process sampling its own
   silhouettes on the trunk's hull grid;
 - a sequence (:meth:`ViewAnalysis.segmented`, from :meth:`ViewAnalysis.start_segmenting`
   on): the child segments every view of the next frame set
-  (:class:`~mocap.workers.SegmentWorker`), samples them on the trunk's grid and searches
+  (:class:`~mocap.engine.workers.SegmentWorker`), samples them on the trunk's grid and searches
   the trunk there, while this process labels the records of the current one.
 
 The child process starts with the first frame set, in the form that call needs. The
@@ -25,12 +25,12 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from mocap import hull
-from mocap.body import Body
-from mocap.rig import Rig
-from mocap.silhouette import Background, SilhouetteParams
-from mocap.views import ViewAnalyzer, ViewRecord
-from mocap.workers import SegmentWorker, ViewWorker
+from mocap.engine.workers import SegmentWorker, ViewWorker
+from mocap.fusion import hull
+from mocap.model.body import Body
+from mocap.model.rig import Rig
+from mocap.views.analyzer import ViewAnalyzer, ViewRecord
+from mocap.views.silhouette import Background, SilhouetteParams
 
 TOP_COST = 0.6  # the top view's analysis against a side view's (measured: 1.7 vs 2.7 ms)
 
@@ -53,14 +53,14 @@ class ViewAnalysis:
     Args:
         rig, body: the cameras and the person (the child finishes legs too).
         backgrounds: camera name -> (H, W, 3) uint8 BGR plate.
-        processes, threads: as :class:`mocap.params.EngineParams`.
+        processes, threads: as :class:`mocap.engine.params.EngineParams`.
 
     Attributes:
-        analyzers: camera -> its :class:`~mocap.views.ViewAnalyzer` here (only
+        analyzers: camera -> its :class:`~mocap.views.analyzer.ViewAnalyzer` here (only
             labelling, for the cameras segmented in the child).
-        worker: the :class:`~mocap.workers.ViewWorker`, once frame sets go one at a
+        worker: the :class:`~mocap.engine.workers.ViewWorker`, once frame sets go one at a
             time with ``processes=2``; segmenter: the
-            :class:`~mocap.workers.SegmentWorker`, once a sequence has started.
+            :class:`~mocap.engine.workers.SegmentWorker`, once a sequence has started.
         hull_part: ``(start, {camera: mask}, slices[, trunk])`` the last analysis
             sampled on the trunk's grid (and the trunk searched there), or None;
             hull_time: seconds this process spent sampling it.
@@ -123,7 +123,7 @@ class ViewAnalysis:
     def analyze(self, frames: dict[str, np.ndarray | None], hints: dict[str, dict],
                 grid: tuple | None) -> dict[str, ViewRecord]:
         """The records of one frame set (already checked), in rig order. ``grid``:
-        :func:`mocap.hull.trunk_grid`'s ``(start, radius)`` to sample the silhouettes on
+        :func:`mocap.fusion.hull.trunk_grid`'s ``(start, radius)`` to sample the silhouettes on
         with the analysis process (into :attr:`hull_part`), or None."""
         self.hull_part, self.hull_time = None, 0.0
         if self.segmenter is not None:

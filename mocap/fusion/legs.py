@@ -1,6 +1,6 @@
 """The legs as pure functions: the feet from the views' candidates, toe tips, and
 elbows and knees on their circles (eqs. 4-5). Pure so that the legs can be finished
-in the analysis process (:mod:`mocap.workers`) while the engine finds the hands: the
+in the analysis process (:mod:`mocap.engine.workers`) while the engine finds the hands: the
 same calls either way.
 """
 
@@ -11,16 +11,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mocap import candidates, consensus, fusion, hull, limbs
-from mocap.body import Body
-from mocap.hands import arm_reach
+from mocap.fusion import candidates, consensus, hull, limbs, selection
+from mocap.fusion.hands import arm_reach
 from mocap.metrics import LIMB_CHAINS, ik_pole
-from mocap.pose import J as JI
-from mocap.rig import Rig
-from mocap.views import ViewRecord
+from mocap.model.body import Body
+from mocap.model.pose import J as JI
+from mocap.model.rig import Rig
+from mocap.views.analyzer import ViewRecord
 
 if TYPE_CHECKING:
-    from mocap.params import EngineParams
+    from mocap.engine.params import EngineParams
 
 FEET = ("l_foot", "r_foot")
 KNEES = (2, 3)
@@ -102,7 +102,7 @@ def find_feet(
     pools, labels = candidates.labelled(recs, FEET, below=dict(zip(side, rows, strict=True)))
     feet = list(consensus.consensus_pair(
         rig, pools, thr, priors, tuple((hips[k], reach_leg) for k in range(2)),
-        labels=labels, side=fusion.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2),
+        labels=labels, side=selection.left_of(facing), z_range=(-0.2, mid_hip[2] + 0.2),
         **dict(prm.feet_pairing, stale=stale)))
     out = [(r, consensus.pair_confidence(r)) for r in feet]
     pool = proposals = None  # shared by both feet
@@ -217,7 +217,7 @@ def limb_joint(
 def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict,
                 sils: limbs.SilhouetteSet | None = None) -> dict:
     """Toe tips and knees for one frame: ``job`` holds the arguments (see
-    :meth:`mocap.engine.Engine._fuse`), ``sils`` the frame's silhouettes when the caller
+    :meth:`mocap.engine.engine.Engine._fuse`), ``sils`` the frame's silhouettes when the caller
     has them; returns ``{"feet": (2, 3), "knees": {k: ...}}``."""
     names = job["found"]
     if sils is None:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.geometry import cross
+from mocap.model.geometry import cross
 
 
 @dataclass(frozen=True)

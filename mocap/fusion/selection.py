@@ -5,7 +5,7 @@ The body's facing direction from the top view, the paper's view selection (front
 side cameras) and hand rule (distance of the top view's hand tip to the facing line).
 The triangulation the engine uses -- a consensus over every view that reported a
 feature, the paper's two-view stereo being its smallest case -- is
-:mod:`mocap.consensus`; ``mocap.engine`` says where each landmark comes from.
+:mod:`mocap.fusion.consensus`; ``mocap.engine.engine`` says where each landmark comes from.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.geometry import cross
-from mocap.rig import Camera, Rig
-from mocap.views import ViewRecord
+from mocap.model.body import Body
+from mocap.model.geometry import cross
+from mocap.model.rig import Camera, Rig
+from mocap.views.analyzer import ViewRecord
 
 UP = np.array([0.0, 0.0, 1.0])
 

@@ -2,15 +2,15 @@
 
 The paper gave each camera its own PC. Here the views are independent too, but in one
 Python process the analysis is bound by the interpreter lock (threads did not help:
-measured), so :class:`ViewWorker` runs the :class:`~mocap.views.ViewAnalyzer` of some
+measured), so :class:`ViewWorker` runs the :class:`~mocap.views.analyzer.ViewAnalyzer` of some
 cameras in a spawned child while the engine analyses the others. Images go in and
 silhouettes (and the top view's arm-free region) come back through shared memory; the
 small 2D records through a pipe. The
 records are the same as the in-process analysis gives, bit for bit.
 
 :class:`SegmentWorker` is the other way to share the work, for a sequence of frame
-sets (:meth:`mocap.engine.Engine.track`): its child runs the hint-free half of every
-camera's analysis (:meth:`~mocap.views.ViewAnalyzer.segment`) on the next frame set
+sets (:meth:`mocap.engine.engine.Engine.track`): its child runs the hint-free half of every
+camera's analysis (:meth:`~mocap.views.analyzer.ViewAnalyzer.segment`) on the next frame set
 while the calling process labels and fuses this one.
 """
 
@@ -23,12 +23,12 @@ from multiprocessing import shared_memory
 import cv2
 import numpy as np
 
-from mocap import hull
-from mocap.body import Body
-from mocap.legs import finish_legs
-from mocap.rig import Rig
-from mocap.silhouette import Background, SilhouetteParams
-from mocap.views import ViewAnalyzer, ViewRecord
+from mocap.fusion import hull
+from mocap.fusion.legs import finish_legs
+from mocap.model.body import Body
+from mocap.model.rig import Rig
+from mocap.views.analyzer import ViewAnalyzer, ViewRecord
+from mocap.views.silhouette import Background, SilhouetteParams
 
 
 def _attach(in_name: str, out_name: str, k: int, n: int, shape):
@@ -168,7 +168,7 @@ class _ChildWork:
 
 
 class SegmentWorker(_ChildWork):
-    """:meth:`~mocap.views.ViewAnalyzer.segment` of every camera of ``rig`` in a child
+    """:meth:`~mocap.views.analyzer.ViewAnalyzer.segment` of every camera of ``rig`` in a child
     process, one frame set ahead of the caller.
 
     :meth:`submit` a frame set, :meth:`collect` its records (silhouettes copied out);
@@ -210,8 +210,8 @@ class SegmentWorker(_ChildWork):
 
     def submit_share(self, names: Sequence[str] | None, grid: tuple) -> None:
         """Sample the named cameras' silhouettes (None: those that saw the person) of
-        the frame set last segmented on :func:`mocap.hull.trunk_grid` ``(*grid)``, and
-        search the trunk in them (:func:`mocap.hull.find_trunk` ``(..., *grid)``)."""
+        the frame set last segmented on :func:`mocap.fusion.hull.trunk_grid` ``(*grid)``, and
+        search the trunk in them (:func:`mocap.fusion.hull.find_trunk` ``(..., *grid)``)."""
         self._conn.send(("share", None if names is None else list(names), grid))
         self._pending.append("share")
 
@@ -273,7 +273,7 @@ class ViewWorker(_ChildWork):
 
     Call :meth:`submit` with a frame set (and the analysis hints), do other work, then
     :meth:`collect` the records; likewise :meth:`submit_legs` / :meth:`collect_legs`
-    finish a frame's legs (:func:`mocap.legs.finish_legs`). Close it (or use ``with``).
+    finish a frame's legs (:func:`mocap.fusion.legs.finish_legs`). Close it (or use ``with``).
     """
 
     def __init__(
@@ -298,7 +298,7 @@ class ViewWorker(_ChildWork):
                grid: tuple | None = None) -> None:
         """Hand over one frame set; the images are copied, the caller may reuse them.
 
-        ``grid``: :func:`mocap.hull.trunk_grid`'s arguments, to sample these views'
+        ``grid``: :func:`mocap.fusion.hull.trunk_grid`'s arguments, to sample these views'
         silhouettes on it too (:meth:`collect` then returns them).
         """
         if self._legs_pending:  # a frame abandoned half way: drop its answer
@@ -329,7 +329,7 @@ class ViewWorker(_ChildWork):
         return out, part
 
     def submit_legs(self, job: dict, masks: Mapping[str, np.ndarray]) -> None:
-        """Start :func:`mocap.legs.finish_legs` on ``job``; ``masks``: the silhouettes
+        """Start :func:`mocap.fusion.legs.finish_legs` on ``job``; ``masks``: the silhouettes
         of the cameras this worker does not analyse (its own it has)."""
         for name, m in masks.items():
             self._masks[self._index[name]] = m

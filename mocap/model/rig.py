@@ -1,4 +1,4 @@
-"""Calibrated cameras and the multi-view contract (DESIGN section 3).
+"""Calibrated cameras and the multi-view contract (docs/design.md section 3).
 
 One :class:`Rig` owns every camera and the multi-view operations, in the manner of
 aniposelib's ``CameraGroup``: ``project`` (N,3) -> (C,N,2), ``triangulate``
@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mocap.geometry import closest_point_midpoint, dlt_points, reprojection_rms
+from mocap.model.geometry import closest_point_midpoint, dlt_points, reprojection_rms
 
 ROLES = ("side", "top")
 
@@ -392,8 +392,8 @@ class Rig:
 
     @classmethod
     def load(cls, path: str | Path) -> Rig:
-        """Read a rig YAML file (DESIGN section 3); errors name the file, camera, field."""
-        from mocap.yamlfile import read_yaml
+        """Read a rig YAML file (docs/design.md section 3); errors name the file, camera, field."""
+        from mocap.model.yamlfile import read_yaml
 
         data = read_yaml(path, RigError, "rig file")
         return cls.from_dict(data, source=str(path))

@@ -13,7 +13,7 @@ subject's right, y forward, z up, metres — facing +y, arms along -x (left) and
 (right). Every bone's rest frame is the body frame, so a bone's world rotation maps
 body-frame axes to world axes (kickcap world: Z up, right-handed).
 
-**Offsets come from the :class:`~mocap.body.Body`**: hips ``±hip_width/2``, the trunk
+**Offsets come from the :class:`~mocap.model.body.Body`**: hips ``±hip_width/2``, the trunk
 ``2 * shoulder_height`` bent at the chest joint, shoulders ``±shoulder_width/2`` at
 mid-shoulder, ``upper_arm``, ``forearm`` (wrist at ``forearm - hand``), ``thigh``,
 ``lower_leg`` to the ankle and a toe tip ``shank`` from the knee with the ankle at rest,
@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap.body import Body
-from mocap.pose import JOINTS
-from mocap.pose import J as JI
+from mocap.model.body import Body
+from mocap.model.pose import JOINTS
+from mocap.model.pose import J as JI
 
 BONES: tuple[str, ...] = (
     "Hips", "Spine", "Chest", "Neck", "Head",
@@ -60,7 +60,7 @@ LANDMARK_AT: dict[str, tuple[str, str]] = {
     "l_foot": ("end", "LeftFoot"), "r_foot": ("end", "RightFoot"),
 }  # fmt: skip
 """Where each landmark lies on the skeleton; ``torso`` is the midpoint of mid-hip and
-mid-shoulder, as DESIGN section 3 defines it."""
+mid-shoulder, as docs/design.md section 3 defines it."""
 
 _X, _Y, _Z = np.eye(3)
 _TRUNK = ("l_hip", "r_hip", "torso", "l_shoulder", "r_shoulder")

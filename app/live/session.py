@@ -1,10 +1,10 @@
 """One capture-to-physics session on the 15 fps loop: what ``demo`` and ``play`` run.
 
-The stages (see :mod:`app.loop` for the order and hooks):
+The stages (see :mod:`app.live.loop` for the order and hooks):
 
 - capture: a source's frames for the frame slot (the studio renders exactly that
   slot, so a dropped slot is skipped there too; live cameras hand over their newest);
-- engine: :class:`mocap.engine.Engine` -> Pose (it sees only images and the rig);
+- engine: :class:`mocap.engine.engine.Engine` -> Pose (it sees only images and the rig);
 - physics: :class:`physics.world.World` steps 16 x 240 Hz with the avatar on the pose;
 - render: the pitch picture with a HUD and a strip of the camera views with their
   silhouettes and features drawn;
@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from app.loop import Loop
-from app.overlay import draw_view
+from app.live.loop import Loop
+from app.render.overlay import draw_view
 from mocap.engine import Engine
-from mocap.pose import Pose
+from mocap.model import Pose
 
 
 @dataclass
@@ -81,7 +81,7 @@ def hud(img: np.ndarray, lines: list[str]) -> None:
 
 class Session:
     """Wires a frame source, the engine, the physics world and the scene renderer onto a
-    :class:`~app.loop.Loop`.
+    :class:`~app.live.loop.Loop`.
 
     Args:
         source: ``(frame_index) -> {camera: image or None}``.

@@ -5,7 +5,7 @@ forward -Z, up Y, scale 1). A kickcap vector (x, y, z) (world Z up) is written a
 ``(x, z, -y)`` (:data:`AXES`), and a rotation ``R`` as ``AXES @ R @ AXES.T``. With the
 importer's defaults Blender maps that back to its own Z-up world identically, so the
 motion lands where kickcap measured it. The rest pose is the retargeting skeleton's
-T-pose (:mod:`mocap.retarget`), facing -Z in the file.
+T-pose (:mod:`mocap.puppet.retarget`), facing -Z in the file.
 
 **File.** ``HIERARCHY``: ``ROOT Hips`` with ``OFFSET 0 0 0`` and 6 channels
 ``Xposition Yposition Zposition Zrotation Xrotation Yrotation`` (the position channels
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mocap.retarget import BONES, PARENT, Motion, Skeleton
+from mocap.puppet import BONES, PARENT, Motion, Skeleton
 
 AXES = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 """kickcap (Z up) -> BVH (Y up): ``bvh = AXES @ kickcap``; a proper rotation."""
@@ -75,7 +75,7 @@ def hierarchy(skeleton: Skeleton) -> list[str]:
 
 def channel_values(motion: Motion) -> np.ndarray:
     """(F, 3 + 3 * 19) float64: per frame the root position (metres, BVH axes) then
-    each bone's Z, X, Y Euler angles (degrees), in :data:`~mocap.retarget.BONES` order."""
+    each bone's Z, X, Y Euler angles (degrees), in :data:`~mocap.puppet.retarget.BONES` order."""
     F, nb = motion.local.shape[:2]
     R = AXES @ motion.local.reshape(-1, 3, 3) @ AXES.T
     with warnings.catch_warnings():

@@ -2,7 +2,7 @@
 
 Two ways to the trunk, both kept: the paper's (silhouette centroids for the pelvis, the
 top view's arm-free core for the shoulders, the top view's principal axis for the
-facing) and the visual hull's (:func:`mocap.hull.find_trunk`). Everything here is
+facing) and the visual hull's (:func:`mocap.fusion.hull.find_trunk`). Everything here is
 metres, world frame, Z up.
 """
 
@@ -12,12 +12,12 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from mocap import consensus, fusion
-from mocap.body import Body
-from mocap.geometry import cross
-from mocap.hull import Trunk
-from mocap.rig import Camera, Rig
-from mocap.views import ViewRecord
+from mocap.fusion import consensus, selection
+from mocap.fusion.hull import Trunk
+from mocap.model.body import Body
+from mocap.model.geometry import cross
+from mocap.model.rig import Camera, Rig
+from mocap.views.analyzer import ViewRecord
 
 TRUNK_LANDMARKS = ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip")
 
@@ -25,7 +25,7 @@ TRUNK_LANDMARKS = ("torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip")
 def blend_facing(current: np.ndarray, candidate: np.ndarray, weight: float) -> np.ndarray:
     """``current`` (3,) horizontal unit facing moved ``weight`` in [0, 1] of the way to
     ``candidate`` (3,), renormalised; ``current`` when the result is undefined."""
-    blended = fusion.horizontal(current + weight * (candidate - current))
+    blended = selection.horizontal(current + weight * (candidate - current))
     return blended if np.all(np.isfinite(blended)) else current
 
 
@@ -33,7 +33,7 @@ def hull_facing(fit: Trunk, current: np.ndarray, flat_below: float) -> np.ndarra
     """The facing across the hull's shoulder line (its sign the one nearer ``current``),
     blended into ``current`` in proportion to how flat the trunk is: not at all below
     ``flat_below``, fully from ``flat_below + 0.3``."""
-    f = fusion.horizontal(cross(fit.across, fusion.UP))
+    f = selection.horizontal(cross(fit.across, selection.UP))
     if not np.all(np.isfinite(f)):
         return current
     f = f if f @ current >= 0 else -f
@@ -45,14 +45,14 @@ def top_facing(top: Camera, rec: ViewRecord, body: Body, current: np.ndarray,
     """The paper's facing from the top view's principal axis (sign from continuity),
     blended into ``current`` in proportion to the region's elongation: a rounder region
     (an arm across the chest survives the opening) says less about the direction."""
-    f = fusion.facing_from_top(top, rec, body.shoulder_z, current)
+    f = selection.facing_from_top(top, rec, body.shoulder_z, current)
     if f is None:
         return current
     return blend_facing(current, f, float(np.clip((rec.elongation - round_below) / 0.4, 0, 1)))
 
 
 def head_reach(body: Body, mid_hip: np.ndarray, fit: Trunk | None, radius: float) -> tuple:
-    """Where the head top may be, as :func:`mocap.consensus.consensus_point`'s ``reach``:
+    """Where the head top may be, as :func:`mocap.fusion.consensus.consensus_point`'s ``reach``:
     within ``radius`` of the hull trunk's axis end (a trunk and a head above the
     torso), or without a hull a trunk and a head from the pelvis (a raised hand is not
     that far)."""
@@ -84,10 +84,10 @@ def paper_trunk(top: Camera | None, rec: ViewRecord | None, body: Body,
     """The paper's trunk: (mid_hip, mid_shoulder, up unit vector), each (3,). The
     mid-hip from the silhouette centroids (``mid_hip``); the mid-shoulder on the top
     view's arm-free core ray at the shoulders' height below the head top."""
-    up = fusion.UP
+    up = selection.UP
     mid_sh = None
     if np.all(np.isfinite(head)) and rec is not None and rec.core_centroid is not None:
-        mid_sh = fusion.ray_plane_z(top, rec.core_centroid,
+        mid_sh = selection.ray_plane_z(top, rec.core_centroid,
                                     head[2] - body.head_top_above_shoulders)
     if mid_sh is not None and not (np.all(np.isfinite(mid_sh)) and
                                    np.linalg.norm((mid_sh - head)[:2]) < 0.2):
@@ -108,7 +108,7 @@ def place_trunk(mid_hip: np.ndarray, mid_sh: np.ndarray, up: np.ndarray,
                 facing: np.ndarray, body: Body) -> dict[str, np.ndarray]:
     """The :data:`TRUNK_LANDMARKS` (3,) each: the shoulder and hip lines across the
     facing, square to ``up``, the body's widths apart."""
-    left = fusion.left_of(facing)
+    left = selection.left_of(facing)
     left = left - (left @ up) * up
     left /= np.linalg.norm(left)
     return {
@@ -124,7 +124,7 @@ def find_head(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
               prior: np.ndarray | None, threshold: float, reach, z_range):
     """The head top from its labelled feature in the views ``cams``; when fewer than
     three views agree on those labels, from all the views' Lv maxima (label-free)
-    where more views agree. A :func:`mocap.consensus.consensus_point` result or None."""
+    where more views agree. A :func:`mocap.fusion.consensus.consensus_point` result or None."""
     obs = {n: records[n].features["head"][None] for n in cams
            if "head" in records[n].features}
     r = consensus.consensus_point(rig, obs, threshold, prior, reach=reach, z_range=z_range)

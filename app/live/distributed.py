@@ -1,7 +1,7 @@
 """Per-camera analysis in its own process, talking to fusion over ZeroMQ.
 
 As in the paper's PC cluster (one PC per camera), each camera runs an analysis
-worker: it reads its own frames, runs :class:`mocap.views.ViewAnalyzer` and PUSHes a
+worker: it reads its own frames, runs :class:`mocap.views.analyzer.ViewAnalyzer` and PUSHes a
 small record (JSON header + silhouette PNG) to the fusion process. Fusion PUBlishes
 each new 3D pose back; a worker projects it into its own view as the next frame's
 hints. Sockets::
@@ -20,12 +20,9 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from mocap.body import Body
 from mocap.engine import Engine
-from mocap.pose import Pose
-from mocap.rig import Rig
-from mocap.silhouette import Background
-from mocap.views import ViewAnalyzer, record_from_wire, record_to_wire, view_hints
+from mocap.model import Body, Pose, Rig
+from mocap.views import Background, ViewAnalyzer, record_from_wire, record_to_wire, view_hints
 
 
 def _zmq():
@@ -95,7 +92,7 @@ class FusionServer:
     """Receives the workers' records and fuses them into poses.
 
     Args:
-        rig, body: as for :class:`~mocap.engine.Engine`.
+        rig, body: as for :class:`~mocap.engine.engine.Engine`.
         records_addr, poses_addr: addresses to bind (``tcp://127.0.0.1:0`` picks a
             free port; the bound addresses are in ``self.records_addr``/``poses_addr``).
     """

@@ -1,6 +1,6 @@
 """What each view offers as 2D candidates for a landmark, from its analysis record.
 
-The fusion (:mod:`mocap.fusion`) triangulates whatever the views offer; these pure
+The fusion (:mod:`mocap.fusion.selection`) triangulates whatever the views offer; these pure
 functions decide what that is: the tracked feature labels, the contour maxima the
 tracking left unlabelled, the ends of skin-coloured blobs. Pixels are distorted image
 pixels, ``(K, 2) float64``.
@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from mocap.views import ViewRecord
+from mocap.views.analyzer import ViewRecord
 
 SAME_PX = 6.0
 """Candidates nearer than this (pixels) to one already offered are the same point."""

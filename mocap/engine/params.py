@@ -28,8 +28,8 @@ class EngineParams:
             measured: no faster, the interpreter lock binds the analysis); not used
             with ``processes=2``.
         processes: 2 analyses the top camera and some side cameras (half the work,
-            :func:`mocap.analysis.child_share`) in a child process
-            (:class:`mocap.workers.ViewWorker`), the same records faster on two cores;
+            :func:`mocap.engine.analysis.child_share`) in a child process
+            (:class:`mocap.engine.workers.ViewWorker`), the same records faster on two cores;
             close the engine (or use ``with``) to stop it.
         round_below: top-view elongation under which the body's direction is not
             updated (fully trusted from ``round_below + 0.4``).
@@ -39,7 +39,7 @@ class EngineParams:
         min_hand_views: a hand seen by fewer views is believed only within
             ``pair_radius`` metres of its previous position (else: not visible).
         trunk: ``"hull"`` (the trunk and its facing from the visual hull around the
-            last torso, :func:`mocap.hull.find_trunk`: beyond the paper) or
+            last torso, :func:`mocap.fusion.hull.find_trunk`: beyond the paper) or
             ``"paper"`` (the silhouette centroids, the top view's principal axis and
             its arm-free core). ``"hull"`` is the default: measured by ``kickcap
             eval``, it places the trunk several times nearer the truth.
@@ -55,17 +55,17 @@ class EngineParams:
             offers its unlabelled contour maxima as foot candidates.
         hands_side_slope: the hands' left/right cue fades with how far apart they are
             front to back, or how far in front of the chest a hand found alone is
-            (``side_slope`` of :func:`mocap.consensus.consensus_pair`): in front of the
+            (``side_slope`` of :func:`mocap.fusion.consensus.consensus_pair`): in front of the
             body a hand crosses the midline as readily as not (a kick's arms swing
             across). Measured on kick's left hand, p95: 0 -> 349 mm, 0.3-0.4 -> 140,
             0.5-0.6 -> 60, 0.7-1.0 -> 352 (a swap chain elsewhere); the other six
             studio takes the same for all.
         hands_crossed: a hand the contours gave alone, and the other from its skin
             blobs, change labels when swapped they lie this much nearer (metres, summed)
-            where each just was (:func:`mocap.hands.crossed`). Measured on the demo's
+            where each just was (:func:`mocap.fusion.hands.crossed`). Measured on the demo's
             program: left hand p95 346 mm -> 89 (0.3-0.6) or 68 (0.1); the seven studio
             takes unchanged from 0.3 up.
-        feet_pairing: keyword arguments of :func:`mocap.consensus.consensus_pair` for
+        feet_pairing: keyword arguments of :func:`mocap.fusion.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
             the hands: a foot 0.5 m from its prior loses a view's worth, where crossed
@@ -74,7 +74,7 @@ class EngineParams:
             landmark; the contour's farthest point lies lower and further back:
             measured 30-40 mm): the shoe's front-most silhouette pixel within
             ``toe_search_px``, moving at most ``toe_max_move`` m, and on the floor the
-            front end of the shoe in the hull (:func:`mocap.legs.toe_tips`).
+            front end of the shoe in the hull (:func:`mocap.fusion.legs.toe_tips`).
         skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
             shoulder is the elbow end of a forearm, not a hand.
 

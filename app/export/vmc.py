@@ -1,7 +1,7 @@
 """Live avatar puppeteering over the VMC protocol (OSC over UDP, python-osc).
 
-Each frame, the pose is retargeted (:mod:`mocap.retarget`, optionally after One Euro
-smoothing, :mod:`mocap.smoothing`) and sent as OSC bundles (time tag "immediately")::
+Each frame, the pose is retargeted (:mod:`mocap.puppet.retarget`, optionally after One Euro
+smoothing, :mod:`mocap.puppet.smoothing`) and sent as OSC bundles (time tag "immediately")::
 
     /VMC/Ext/Root/Pos  "root" px py pz qx qy qz qw   the avatar root: origin, identity
     /VMC/Ext/Bone/Pos  name px py pz qx qy qz qw     per bone, Unity HumanBodyBones name,
@@ -32,9 +32,8 @@ from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 from scipy.spatial.transform import Rotation
 
-from mocap.pose import Pose
-from mocap.retarget import BONES, Retargeter, Skeleton
-from mocap.smoothing import OneEuro, OneEuroParams
+from mocap.model import Pose
+from mocap.puppet import BONES, OneEuro, OneEuroParams, Retargeter, Skeleton
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 39539
@@ -89,7 +88,7 @@ def frame_messages(
 
     Args:
         root: (3,) float64, metres, kickcap world: the Hips joint.
-        local: (19, 3, 3) local rotations (:func:`mocap.retarget.retarget_frame`).
+        local: (19, 3, 3) local rotations (:func:`mocap.puppet.retarget.retarget_frame`).
         t: the frame's time, seconds.
         tracking: whether the pose was seen (``/VMC/Ext/OK``'s tracking status).
     """
@@ -183,7 +182,7 @@ class VmcSender:
 
 def run_stream(source, sender: VmcSender, clock, fps: int = 15, frames: int | None = None,
                realtime: bool = True):
-    """Stream ``source`` through ``sender`` on the fixed-rate loop (:mod:`app.loop`).
+    """Stream ``source`` through ``sender`` on the fixed-rate loop (:mod:`app.live.loop`).
 
     Args:
         source: ``capture(index) -> frames or None``, ``estimate(frames, t) -> Pose or
@@ -193,9 +192,9 @@ def run_stream(source, sender: VmcSender, clock, fps: int = 15, frames: int | No
         fps: the clock's rate (15, the original system's).
         frames: stop after this many frame slots (None: until the source ends).
     Returns:
-        the loop's :class:`~app.loop.LoopStats` (frames, dropped, timings).
+        the loop's :class:`~app.live.loop.LoopStats` (frames, dropped, timings).
     """
-    from app.loop import Loop
+    from app.live.loop import Loop
 
     def capture(state):
         return source.capture(state.index)

@@ -1,5 +1,5 @@
 """The graph of shared views and the first guess of every camera's pose (calibration
-steps 3 and 4, see :mod:`mocap.calibration`).
+steps 3 and 4, see :mod:`mocap.calibration.calibrate`).
 
 Two cameras are linked by the frames in which both detected the board. A camera, or a
 group of cameras, with no link to the rest cannot be placed: :func:`check_graph` says
@@ -15,7 +15,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from mocap.board import Detection
+from mocap.calibration.board import Detection
 
 
 class CalibrationError(ValueError):

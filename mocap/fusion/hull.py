@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from mocap.rig import Rig
+from mocap.model.rig import Rig
 
 
 @dataclass(frozen=True)

@@ -11,11 +11,11 @@ Pipeline (:func:`calibrate`):
    calibration with a message naming it;
 4. an initial guess of every camera's pose, adding cameras one at a time through the
    graph (the camera sharing most frames with those placed so far goes next);
-5. bundle adjustment (:mod:`mocap.bundle`) over all camera poses, intrinsics
+5. bundle adjustment (:mod:`mocap.calibration.bundle`) over all camera poses, intrinsics
    (fx, fy, cx, cy, k1, k2) and board poses, robust first, then plain least squares
    once outliers are dropped;
 6. the world frame from the frame where the board lies on the floor, printed side up
-   (DESIGN section 3: metres, Z up): origin at the board's origin (the top-left corner
+   (docs/design.md section 3: metres, Z up): origin at the board's origin (the top-left corner
    of the squares in ``kickcap board``'s print, the caption being at the bottom), X
    along the top edge to the right, Z up towards the cameras, Y = Z x X (from the
    print's bottom edge towards its top edge); the board covers x in [0, width],
@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from mocap.board import BoardSpec, Detection
-from mocap.bundle import CAM_PARAMS, Observations, bundle_adjust, project
-from mocap.calibration_graph import (
+from mocap.calibration.board import BoardSpec, Detection
+from mocap.calibration.bundle import CAM_PARAMS, Observations, bundle_adjust, project
+from mocap.calibration.graph import (
     CalibrationError,
     check_graph,
     initial_extrinsics,
@@ -42,7 +42,7 @@ from mocap.calibration_graph import (
     rigid,
     shared_views,
 )
-from mocap.rig import Camera, Rig, RigError
+from mocap.model.rig import Camera, Rig, RigError
 
 # Board frame -> world frame when the board lies printed side up on the floor: the
 # board's Z points into the floor, so world Z = -board Z, world Y = -board Y.

@@ -1,0 +1,19 @@
+"""One camera's analysis of its image, independent of the other cameras (the paper's
+HPM for the side cameras, TPM for the top one): background subtraction
+(``silhouette``), the contour from its start above the centroid and its Lv and
+curvature (``contour``), the top view's arm-free region and principal axis (``top``),
+skin-coloured hand cues (``colour``), and the analyzer that runs them and labels the
+features by tracking, with its small :class:`ViewRecord` (``analyzer``).
+"""
+
+from mocap.views.analyzer import (
+    ViewAnalyzer,
+    ViewRecord,
+    record_from_wire,
+    record_to_wire,
+    view_hints,
+)
+from mocap.views.silhouette import Background, SilhouetteParams
+
+__all__ = ["Background", "SilhouetteParams", "ViewAnalyzer", "ViewRecord",
+           "record_from_wire", "record_to_wire", "view_hints"]
