@@ -1,4 +1,4 @@
-"""Take directories (docs/design.md section 3): write one, and read one back.
+"""Take directories (docs/formats.md): write one, and read one back.
 
 ::
 

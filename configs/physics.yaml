@@ -1,5 +1,5 @@
 # kickcap physics: every tunable of the PyBullet world in one place (physics/config.py
-# reads it and documents each field; docs/design.md section 5). World frame: metres, seconds,
+# reads it and documents each field; docs/design.md section 7). World frame: metres, seconds,
 # Z up; the capture studio's person stands at the origin facing +Y, the goal is in +Y.
 
 time:

@@ -4,7 +4,7 @@
 # the image top towards +Y. 640x480, 60 degrees horizontal field of view (a 4 mm lens
 # on a 1/3" sensor; the top camera 70 degrees to cover the floor), mild barrel distortion
 # and slightly off-centre principal points,
-# as real cameras have. Rig format: docs/design.md section 3.
+# as real cameras have. Rig format: docs/formats.md.
 fps: 15
 cameras:
 - name: h0

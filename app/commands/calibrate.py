@@ -28,7 +28,7 @@ def register(sub) -> None:
     p = sub.add_parser("calibrate", help="calibrate a camera rig from views of a ChArUco board")
     p.add_argument("calib_dir", help="folder of <camera>.mp4 or <camera>/NNNNNN.png")
     p.add_argument("--board", required=True, help="board spec YAML (kickcap board writes it)")
-    p.add_argument("--out", required=True, help="rig YAML to write (docs/design.md section 3)")
+    p.add_argument("--out", required=True, help="rig YAML to write (docs/formats.md)")
     p.add_argument("--floor", type=int, help="frame with the board flat on the floor, "
                    "printed side up; the world origin is its top-left square corner, X along "
                    "its top edge, Z up (default: the lowest, flattest board found)")

@@ -20,7 +20,7 @@ from mocap.puppet.retarget import Skeleton, forward, landmarks, retarget
 
 def register(sub) -> None:
     p = sub.add_parser("export", help="export a pose recording as BVH (for Blender)")
-    p.add_argument("poses", help="pose recording (JSON Lines, docs/design.md section 3)")
+    p.add_argument("poses", help="pose recording (JSON Lines, docs/formats.md)")
     p.add_argument("--bvh", required=True, help="BVH file to write")
     p.add_argument("--fps", type=float,
                    help="frame rate of the BVH (default: the recording's; another rate "

@@ -34,7 +34,7 @@ def _size(text: str) -> tuple[int, int]:
 def register(sub) -> None:
     p = sub.add_parser("replay", help="run a pose recording through the physics (deterministic)",
                        description=__doc__.split("\n\n")[1])
-    p.add_argument("poses", help="pose recording (JSON Lines, docs/design.md section 3)")
+    p.add_argument("poses", help="pose recording (JSON Lines, docs/formats.md)")
     p.add_argument("--ball", metavar="X,Y", help="where the ball rests, metres "
                    "(default: ball.rest in the physics config)")
     p.add_argument("--headless", action="store_true", help="no window (the only mode for now)")

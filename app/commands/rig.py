@@ -9,7 +9,7 @@ from mocap.model import Rig
 
 def register(sub) -> None:
     p = sub.add_parser("rig", help="check a rig file and print its cameras")
-    p.add_argument("path", help="rig YAML (docs/design.md section 3)")
+    p.add_argument("path", help="rig YAML (docs/formats.md)")
     p.set_defaults(func=run)
 
 

@@ -9,7 +9,7 @@ from mocap.model import PoseWriter
 
 def register(sub) -> None:
     p = sub.add_parser("track", help="estimate poses from a take directory")
-    p.add_argument("take", help="take directory (docs/design.md section 3)")
+    p.add_argument("take", help="take directory (docs/formats.md)")
     p.add_argument("--out", required=True, help="pose recording to write (JSON Lines)")
     p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method,

@@ -1,5 +1,5 @@
 """The virtual studio: a rendered actor performs real motion-capture clips in front of
-the calibrated virtual cameras of a rig (docs/design.md sections 1 and 6).
+the calibrated virtual cameras of a rig (docs/design.md sections 1 and 8).
 
 ``Studio`` is the live source (``next_frames()``, ``backgrounds()``, ``truth``);
 ``write_take`` records one as a take directory. Modules: ``motion`` (DeepMimic clips),

@@ -1,4 +1,4 @@
-"""The 14-landmark Pose and its JSON Lines recording (docs/design.md section 3).
+"""The 14-landmark Pose and its JSON Lines recording (docs/formats.md).
 
 Recording format: line 1 is a header, every later line one frame::
 

@@ -1,4 +1,4 @@
-"""Calibrated cameras and the multi-view contract (docs/design.md section 3).
+"""Calibrated cameras and the multi-view contract (docs/formats.md: the rig file).
 
 One :class:`Rig` owns every camera and the multi-view operations, in the manner of
 aniposelib's ``CameraGroup``: ``project`` (N,3) -> (C,N,2), ``triangulate``
@@ -392,7 +392,7 @@ class Rig:
 
     @classmethod
     def load(cls, path: str | Path) -> Rig:
-        """Read a rig YAML file (docs/design.md section 3); errors name the file, camera, field."""
+        """Read a rig YAML file (docs/formats.md); errors name the file, camera, field."""
         from mocap.model.yamlfile import read_yaml
 
         data = read_yaml(path, RigError, "rig file")
