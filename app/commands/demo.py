@@ -166,5 +166,6 @@ def _print(s: dict) -> None:
             print(f"    {g:7s} not estimated")
         else:
             print(f"    {g:7s} {e['median_mm']:6.1f} / {e['p95_mm']:6.1f}  {e['estimated']:.0%}")
-    print(f"  wrote {s['outputs']['video']}, {s['outputs']['picture']}, out/demo.json, "
+    summary = Path(s["outputs"]["video"]).with_name("demo.json")
+    print(f"  wrote {s['outputs']['video']}, {s['outputs']['picture']}, {summary}, "
           f"{s['outputs']['poses']}")
