@@ -152,7 +152,7 @@ def write_take(
 def _clear_take(root: Path) -> None:
     """Remove an earlier take's files from ``root`` (a stale video would shadow new
     frames, stale frames would lengthen the take); other files are left alone."""
-    for name in ("rig.yaml", "body.yaml", "truth.jsonl"):
+    for name in ("rig.yaml", "body.yaml", "truth.jsonl", "scene.yaml", "variety.yaml"):
         (root / name).unlink(missing_ok=True)
     for pattern in ("background/*.png", "video/*.mp4", "frames/*/*.png"):
         for f in root.glob(pattern):

@@ -31,6 +31,9 @@ def register(sub) -> None:
     p.add_argument("--rig", default=DEFAULT_RIG, help=f"rig YAML (default {DEFAULT_RIG})")
     p.add_argument("--body", help="body YAML (default configs/body.yaml)")
     p.add_argument("--scene", help="scene YAML (default configs/scene.yaml)")
+    p.add_argument("--variety", type=int, default=None, metavar="N",
+                   help="0: the studio's own look; any other N: one seeded draw of person, "
+                        "clothes, room, light and rig (overrides --rig, --body, --scene)")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     p.add_argument("--no-noise", action="store_true", help="no sensor noise or gain changes")
     p.add_argument("--no-initial-pose", action="store_true", help="start with the first clip")
@@ -64,7 +67,7 @@ def run(args) -> int:
     if args.seconds <= 0:
         raise ValueError(f"--seconds: expected a positive number, got {args.seconds}")
     try:
-        studio = _studio(args)
+        studio, scene = _studio(args)
     except RuntimeError as err:  # no OpenGL / EGL here
         print(f"kickcap studio: error: {err}", file=sys.stderr)
         return 1
@@ -77,6 +80,11 @@ def run(args) -> int:
             from app.take import write_take
 
             out = write_take(args.out, studio, args.seconds, args.frames, not args.quiet)
+            from app.studio.variety import record_draw
+
+            record_draw(out, scene, getattr(args, "draw", None) and {
+                "variety": args.variety, "motion": args.program or args.motion,
+                "seconds": args.seconds, "seed": args.seed, "drawn": args.draw})
             n = int(round(args.seconds * studio.rig.fps))
             kind = "frames/" if args.frames else "video/"
             print(
@@ -87,20 +95,38 @@ def run(args) -> int:
 
 
 def _studio(args):
+    """The studio the arguments ask for, and its scene as a YAML mapping (what the take
+    records as scene.yaml)."""
+    import yaml
+
     from app.studio import Studio
+    from app.studio.scene import DEFAULT_PATH, Scene
+    from app.studio.variety import draw
     from mocap.model import Body, Rig
 
-    rig = Rig.load(args.rig)
-    body = Body.load(args.body) if args.body else Body.default()
-    return Studio(
+    if args.variety is not None:
+        if args.rig != DEFAULT_RIG or args.body or args.scene:
+            raise ValueError("--variety draws the rig, body and scene: leave out --rig, "
+                             "--body and --scene")
+        v = draw(args.variety)
+        rig, body, scene = v.rig, v.body, v.scene
+        args.draw = v.summary
+    else:
+        rig = Rig.load(args.rig)
+        body = Body.load(args.body) if args.body else Body.default()
+        path = args.scene or DEFAULT_PATH
+        Scene.load(path)  # errors name the file and field
+        scene = yaml.safe_load(Path(path).read_text())
+    studio = Studio(
         rig,
         body,
         program=args.program or args.motion,
         seed=args.seed,
         initial_pose=not args.no_initial_pose,
         noise=not args.no_noise,
-        scene=args.scene,
+        scene=scene,
     )
+    return studio, scene
 
 
 def _sheet(studio, args) -> None:

@@ -65,12 +65,22 @@ def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "", scale: float 
 
 
 def mosaic(images: list[np.ndarray], columns: int = 3, width: int = 1280) -> np.ndarray:
-    """Tile same-size images into one picture ``width`` pixels wide."""
+    """Tile images into one picture ``width`` pixels wide. Cells are the first image's
+    size; an image of another size is scaled to fit its cell, centred (a rig may mix
+    resolutions)."""
     h, w = images[0].shape[:2]
     rows = (len(images) + columns - 1) // columns
     canvas = np.zeros((rows * h, columns * w, 3), np.uint8)
     for i, img in enumerate(images):
         r, c = divmod(i, columns)
+        if img.shape[:2] != (h, w):
+            f = min(w / img.shape[1], h / img.shape[0])
+            small = cv2.resize(img, (max(1, int(img.shape[1] * f)), max(1, int(img.shape[0] * f))),
+                               interpolation=cv2.INTER_AREA)
+            y0, x0 = (h - small.shape[0]) // 2, (w - small.shape[1]) // 2
+            cell = np.zeros((h, w, 3), np.uint8)
+            cell[y0 : y0 + small.shape[0], x0 : x0 + small.shape[1]] = small
+            img = cell
         canvas[r * h : (r + 1) * h, c * w : (c + 1) * w] = img
     scale = width / canvas.shape[1]
     return cv2.resize(canvas, (width, int(round(canvas.shape[0] * scale))),

@@ -25,6 +25,14 @@ R_HIP, R_KNEE, R_ANKLE = 0.082, 0.056, 0.040
 R_NECK = 0.052
 HAND_WIDTH, HAND_THICK = 0.088, 0.032
 SHOE_WIDTH = 0.092
+SLEEVE = {"none": 0.0, "short": 0.45, "elbow": 1.0, "long": 2.0}
+"""How far down the upper arm a sleeve reaches (over 1: on down the forearm)."""
+SHORTS = 0.55
+"""How far down the thigh shorts reach."""
+HAIR_BELOW = {"none": 2.0, "short": 0.1, "long": -0.25}
+"""Hair covers the head where the normal's cosine to the back-and-up axis exceeds this."""
+STRIPE, CHECK = 0.055, 0.07
+"""Pattern sizes on the shirt, metres."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,10 +55,29 @@ class ActorMesh:
         return np.einsum("nij,nj->ni", W[bone], local) + P[bone]
 
 
+def _pattern(clothing: Clothing):
+    """The shirt's albedo: plain, or a function of the vertices (bone frame, metres)."""
+    base, other = np.asarray(clothing.shirt), np.asarray(clothing.pattern_colour)
+    if clothing.pattern == "plain":
+        return clothing.shirt
+    if clothing.pattern == "stripes":
+        def colour(normals, verts):
+            on = np.floor(verts[:, 1] / STRIPE) % 2 == 1
+            return np.where(on[:, None], other, base)
+    else:
+        def colour(normals, verts):
+            cells = np.floor(verts / CHECK).sum(axis=1) % 2 == 1
+            return np.where(cells[:, None], other, base)
+    return colour
+
+
 def build_actor(skeleton: Skeleton, clothing: Clothing) -> ActorMesh:
     """The actor mesh for ``skeleton`` wearing ``clothing``."""
     body = skeleton.body
     g = body.height / 1.70
+    r = g * clothing.girth  # girths (radii, trunk depth and flesh); lengths keep g
+    shirt = _pattern(clothing)
+    fine = 3 if clothing.pattern != "plain" else 1  # rings enough to carry a pattern
     torso = 2.0 * body.shoulder_height
     chest_y = CHEST_FRACTION * torso
     up = torso - chest_y  # chest joint to shoulder line
@@ -65,23 +92,24 @@ def build_actor(skeleton: Skeleton, clothing: Clothing) -> ActorMesh:
     add(
         "root",
         clothing.trousers,
-        superellipsoid([0.0, 0.035 * g, 0.0], [0.105 * g, 0.115 * g, hw + 0.075 * g], 0.75, 0.7),
+        superellipsoid([0.0, 0.035 * g, 0.0], [0.105 * r, 0.115 * g, hw + 0.075 * r], 0.75, 0.7),
     )
     add(
         "chest",
-        clothing.shirt,
-        superellipsoid([0.0, -0.03 * g, 0.0], [0.097 * g, 0.14 * g, hw + 0.05 * g], 0.9, 0.75),
+        shirt,
+        superellipsoid([0.0, -0.03 * g, 0.0], [0.097 * r, 0.14 * g, hw + 0.05 * r], 0.9, 0.75,
+                       rings=12 * fine),
     )
     add(
         "chest",
-        clothing.shirt,
+        shirt,
         superellipsoid(
             [-0.005 * g, 0.42 * up, 0.0],
-            [0.108 * g, 0.62 * up, sw - 0.025 * g],
+            [0.108 * r, 0.62 * up, sw - 0.025 * g],
             0.7,
             0.65,
-            n=24,
-            rings=14,
+            n=24 * fine,
+            rings=14 * fine,
             taper=0.12,
         ),
     )
@@ -91,13 +119,22 @@ def build_actor(skeleton: Skeleton, clothing: Clothing) -> ActorMesh:
     add(
         "neck",
         clothing.skin,
-        capsule([0, -0.03 * g, 0], [0.01, top - 0.75 * head, 0], R_NECK * g, 0.9 * R_NECK * g),
+        capsule([0, -0.03 * g, 0], [0.01, top - 0.75 * head, 0], R_NECK * r, 0.9 * R_NECK * r),
     )
     hair_dir = np.array([-0.45, 0.89, 0.0])
+    hair_below = HAIR_BELOW[clothing.hair_style]
 
-    def head_colour(normals: np.ndarray) -> np.ndarray:
-        hair = (normals @ hair_dir) > 0.1
+    def head_colour(normals: np.ndarray, verts: np.ndarray) -> np.ndarray:
+        hair = (normals @ hair_dir) > hair_below
         return np.where(hair[:, None], clothing.hair, clothing.skin)
+
+    if clothing.hair_style == "long":  # hair down the back of the neck to the shoulders
+        add(
+            "neck",
+            clothing.hair,
+            superellipsoid([HEAD_FORWARD - 0.06 * g, top - head, 0.0],
+                           [0.05 * g, 0.45 * head, 0.07 * g], 0.8, 0.8, n=14, rings=8),
+        )
 
     add(
         "neck",
@@ -113,13 +150,16 @@ def build_actor(skeleton: Skeleton, clothing: Clothing) -> ActorMesh:
     )
     wrist = skeleton.wrist
     for side in ("r", "l"):
-        # Arms: shirt sleeve over the upper arm, skin forearm and a mitten hand.
-        add(
-            f"{side}_shoulder",
-            clothing.shirt,
-            capsule([0, 0, 0], [0, -body.upper_arm, 0], R_SHOULDER * g, R_ELBOW * g),
-        )
-        add(f"{side}_elbow", clothing.skin, capsule([0, 0, 0], wrist, R_ELBOW * g, R_WRIST * g))
+        # Arms: a sleeve over the upper arm (to the elbow, shorter, none, or on down
+        # the forearm), skin below it and a mitten hand.
+        sleeve = SLEEVE[clothing.sleeves]
+        arm_colour = clothing.skin if sleeve == 0.0 else shirt
+        for colour, (a, b) in _split(0.0, body.upper_arm, min(sleeve, 1.0), arm_colour,
+                                     clothing.skin):
+            ra, rb = (_radius(R_SHOULDER * r, R_ELBOW * r, x / body.upper_arm) for x in (a, b))
+            add(f"{side}_shoulder", colour, capsule([0, 0 - a, 0], [0, -b, 0], ra, rb))
+        add(f"{side}_elbow", shirt if sleeve > 1.0 else clothing.skin,
+            capsule([0, 0, 0], wrist, R_ELBOW * r, R_WRIST * r))
         add(
             f"{side}_elbow",
             clothing.skin,
@@ -132,16 +172,16 @@ def build_actor(skeleton: Skeleton, clothing: Clothing) -> ActorMesh:
                 rings=8,
             ),
         )
-        # Legs and shoes.
-        add(
-            f"{side}_hip",
-            clothing.trousers,
-            capsule([0, 0, 0], [0, -body.thigh, 0], R_HIP * g, R_KNEE * g, n=16, cap_rings=4),
-        )
+        # Legs (trousers, or shorts over bare knees and shins) and shoes.
+        leg = 1.0 if clothing.legs == "trousers" else SHORTS
+        for colour, (a, b) in _split(0.0, body.thigh, leg, clothing.trousers, clothing.skin):
+            ra, rb = (_radius(R_HIP * r, R_KNEE * r, x / body.thigh) for x in (a, b))
+            add(f"{side}_hip", colour,
+                capsule([0, 0 - a, 0], [0, -b, 0], ra, rb, n=16, cap_rings=4))
         add(
             f"{side}_knee",
-            clothing.trousers,
-            capsule([0, 0, 0], [0, -body.lower_leg, 0], R_KNEE * g, R_ANKLE * g, n=14),
+            clothing.trousers if leg == 1.0 else clothing.skin,
+            capsule([0, 0, 0], [0, -body.lower_leg, 0], R_KNEE * r, R_ANKLE * r, n=14),
         )
         toe, heel = skeleton.toe_tip, skeleton.heel
         length = toe[0] - heel[0]
@@ -172,11 +212,28 @@ def build_actor(skeleton: Skeleton, clothing: Clothing) -> ActorMesh:
     return _assemble(parts)
 
 
+def _radius(r0: float, r1: float, f: float) -> float:
+    """The radius a share ``f`` along a taper from ``r0`` to ``r1`` (exactly the ends at
+    0 and 1)."""
+    return r0 if f == 0.0 else r1 if f == 1.0 else r0 + f * (r1 - r0)
+
+
+def _split(a: float, b: float, share: float, upper, lower):
+    """A segment from ``a`` to ``b`` (metres down the bone) in ``upper``'s colour for
+    its first ``share`` and ``lower``'s for the rest: [(colour, (start, end))]."""
+    if share >= 1.0:
+        return [(upper, (a, b))]
+    if share <= 0.0:
+        return [(lower, (a, b))]
+    m = a + share * (b - a)
+    return [(upper, (a, m)), (lower, (m, b))]
+
+
 def _assemble(parts) -> ActorMesh:
     verts, tris, offset = [], [], 0
     for bone, colour, (v, t) in parts:
         n = vertex_normals(v, t)
-        albedo = colour(n) if callable(colour) else np.broadcast_to(colour, v.shape)
+        albedo = colour(n, v) if callable(colour) else np.broadcast_to(colour, v.shape)
         verts.append(np.concatenate([v, n, albedo, np.full((len(v), 1), bone)], axis=1))
         tris.append(t + offset)
         offset += len(v)

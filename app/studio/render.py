@@ -75,6 +75,13 @@ def bone_matrices(W: np.ndarray, P: np.ndarray) -> np.ndarray:
     return M
 
 
+def _union(quads: list[np.ndarray]) -> np.ndarray:
+    """(4, 3) corners of the axis-aligned floor box holding every (4, 3) floor quad."""
+    pts = np.concatenate(quads)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    return np.array([[lo[0], lo[1], 0], [hi[0], lo[1], 0], [hi[0], hi[1], 0], [lo[0], hi[1], 0]])
+
+
 def gain_lut(gain: float) -> np.ndarray:
     """(256,) uint8 lookup table multiplying grey levels by ``gain``, rounded."""
     return np.clip(np.arange(256) * gain + 0.5, 0, 255).astype(np.uint8)
@@ -94,6 +101,9 @@ class Renderer:
         self.rig, self.scene = rig, scene
         self.ctx = ctx = create_context()
         light = scene.light
+        # The lights: (travel direction, diffuse); the first is the scene's main light.
+        self._lights = [(light.direction, light.diffuse)] + [
+            (lamp.direction, lamp.diffuse) for lamp in light.extra]
         self._to_light = -np.asarray(light.direction, float) / np.linalg.norm(light.direction)
         self._half_room = 0.5 * np.asarray(scene.room.size)
         progs = {
@@ -104,6 +114,8 @@ class Renderer:
             "mask": (shaders.DEPTH_VERTEX, shaders.MASK_FRAGMENT),
             "plate": (shaders.PLATE_VERTEX, shaders.PLATE_FRAGMENT),
         }
+        if len(self._lights) > 1:
+            progs.update(shaders.multi_light(len(self._lights)))
         self._prog = {
             k: ctx.program(vertex_shader=v, fragment_shader=f) for k, (v, f) in progs.items()
         }
@@ -112,22 +124,29 @@ class Renderer:
             "u_to_light": tuple(self._to_light),
             "u_ambient": light.ambient,
             "u_diffuse": light.diffuse,
-            "u_texel": 1.0 / n,
+            "u_texel": light.softness / n,
             "u_shadow": 0,
             "u_texture": 1,
             "u_floor_lit": max(float(self._to_light[2]), 0.0),
             "u_plate": 2,
         }
+        for i, (direction, diffuse) in enumerate(self._lights[1:], start=1):
+            to_light = -np.asarray(direction, float) / np.linalg.norm(direction)
+            values.update({f"u_to_light{i}": tuple(to_light), f"u_diffuse{i}": diffuse,
+                           f"u_shadow{i}": 2 + i, f"u_floor_lit{i}": max(float(to_light[2]), 0)})
         for prog in self._prog.values():
             for name, value in values.items():
                 if name in prog:
                     prog[name].value = value
-        # One shadow map for every view.
-        self._shadow_tex = ctx.depth_texture((n, n))
-        self._shadow_tex.compare_func = "<="
-        self._shadow_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        self._shadow_tex.repeat_x = self._shadow_tex.repeat_y = False
-        self._shadow_fbo = ctx.framebuffer(depth_attachment=self._shadow_tex)
+        # One shadow map a light, shared by every view.
+        self._shadow_maps = []
+        for _ in self._lights:
+            tex = ctx.depth_texture((n, n))
+            tex.compare_func = "<="
+            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+            self._shadow_maps.append((tex, ctx.framebuffer(depth_attachment=tex)))
+        self._shadow_tex, self._shadow_fbo = self._shadow_maps[0]
         # The actor: one vertex/index buffer shared by three programs.
         vbo = ctx.buffer(actor.vertices.tobytes())
         ibo = ctx.buffer(actor.triangles.tobytes())
@@ -216,24 +235,31 @@ class Renderer:
         pts = np.asarray(points, float)
         lo, hi = pts.min(axis=0) - ACTOR_PAD, pts.max(axis=0) + ACTOR_PAD
         light = self.scene.light
-        lp = _mat(light_matrix(light.direction, 0.5 * (lo + hi), light.shadow_extent))
         mats = _mat(bones)
-        # Shadow map.
+        # Shadow maps.
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.disable(moderngl.BLEND)
         ctx.front_face = FRONT_FACE
         ctx.cull_face = "front"  # the shadow map holds back faces: no acne on lit sides
-        self._shadow_fbo.use()
-        self._shadow_fbo.clear(depth=1.0)
         self._prog["depth"]["u_bones"].write(mats)
-        self._prog["depth"]["u_proj"].write(lp)
-        self._depth.render()
+        patches = []
+        for i, ((direction, _), (_, fbo)) in enumerate(zip(self._lights, self._shadow_maps,
+                                                             strict=True)):
+            lp = _mat(light_matrix(direction, 0.5 * (lo + hi), light.shadow_extent))
+            fbo.use()
+            fbo.clear(depth=1.0)
+            self._prog["depth"]["u_proj"].write(lp)
+            self._depth.render()
+            suffix = str(i) if i else ""
+            self._prog["shadow"][f"u_light_proj{suffix}"].write(lp)
+            self._prog["actor"][f"u_light_proj{suffix}"].write(lp)
+            patches.append(shadow_footprint(pts, direction, self._half_room, SHADOW_PAD))
         ctx.cull_face = "back"
         self._shadow_tex.use(location=0)
-        patch = shadow_footprint(pts, light.direction, self._half_room, SHADOW_PAD)
+        for i, (tex, _) in enumerate(self._shadow_maps[1:], start=1):
+            tex.use(location=2 + i)
+        patch = patches[0] if len(patches) == 1 else _union(patches)
         self._patch_vbo.write(patch[[0, 1, 2, 0, 2, 3]].astype(np.float32).tobytes())
-        self._prog["shadow"]["u_light_proj"].write(lp)
-        self._prog["actor"]["u_light_proj"].write(lp)
         self._prog["actor"]["u_bones"].write(mats)
         touched = np.concatenate([box_corners(lo, hi), patch])
         boxes = []

@@ -112,4 +112,97 @@ def _quad(corners) -> np.ndarray:
 
 def build_room(room: Room) -> list[Surface]:
     rng = np.random.default_rng(room.texture_seed)
-    return [floor_surface(room, rng), wall_surface(room, rng)]
+    floor, walls = floor_surface(room, rng), wall_surface(room, rng)
+    if not (room.pictures or room.doorway or room.furniture):
+        return [floor, walls]
+    decor = np.random.default_rng([room.decor_seed, DECOR_STREAM])
+    return [floor, *decorated_walls(room, walls, decor), *furniture(room, decor)]
+
+
+DECOR_STREAM = 17
+PICTURE_Z = (1.1, 2.1)
+"""Heights of a picture's centre on the wall, metres."""
+
+
+def _walls(room: Room):
+    """The four walls as (start corner (2,), unit direction along it (2,), length,
+    inward normal (3,)), in the order of :func:`wall_surface`."""
+    hx, hy = room.size[0] / 2, room.size[1] / 2
+    corners = [((-hx, -hy), (hx, -hy), (0, 1, 0)), ((hx, -hy), (hx, hy), (-1, 0, 0)),
+               ((hx, hy), (-hx, hy), (0, -1, 0)), ((-hx, hy), (-hx, -hy), (1, 0, 0))]
+    out = []
+    for a, b, nrm in corners:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        length = float(np.linalg.norm(b - a))
+        out.append((a, (b - a) / length, length, np.asarray(nrm, float)))
+    return out
+
+
+def _painting(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
+    """(h, w, 3) uint8 RGB: a framed picture of soft colour fields."""
+    cells = rng.uniform(0.05, 0.95, size=(rng.integers(2, 6), rng.integers(2, 6), 3))
+    img = cv2.resize(cells.astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
+    img = np.clip(img * 255, 0, 255).astype(np.uint8)
+    f = max(2, min(h, w) // 12)
+    frame = rng.uniform(0.05, 0.8, 3) * 255
+    img[:f], img[-f:], img[:, :f], img[:, -f:] = frame, frame, frame, frame
+    return img
+
+
+def decorated_walls(room: Room, walls: Surface, rng: np.random.Generator) -> list[Surface]:
+    """The walls as four surfaces of their own, each a copy of the plain wall texture
+    with its share of the pictures and the doorway painted on."""
+    tex_w, tex_h = WALL_TEXELS
+    length = max(room.size)
+    px_u, px_v = tex_w / length, tex_h / room.wall_height
+    images = [walls.texture.copy() for _ in range(4)]
+    info = _walls(room)
+    for k in range(room.doorway + room.pictures):
+        w_i = int(rng.integers(4))
+        wall_len = info[w_i][2]
+        if k < room.doorway:  # a doorway: dark beyond, reaching the floor
+            width, height, zc = 0.9, 2.1, 1.05
+            patch = _paint(rng.uniform(0.03, 0.12, 3), _mottle(rng, (int(height * px_v),
+                                                                 int(width * px_u)), 0.1))
+        else:
+            width, height = rng.uniform(0.6, 1.8), rng.uniform(0.45, 1.2)
+            zc = rng.uniform(*PICTURE_Z)
+            patch = _painting(rng, int(height * px_v), int(width * px_u))
+        u = rng.uniform(width / 2 + 0.2, wall_len - width / 2 - 0.2)
+        c0, r0 = int((u - width / 2) * px_u), int((zc - height / 2) * px_v)
+        img = images[w_i]
+        ph, pw = patch.shape[:2]
+        img[r0:r0 + ph, c0:c0 + pw] = patch[: img.shape[0] - r0, : img.shape[1] - c0]
+    quads = walls.vertices.reshape(4, 6, 8)
+    return [Surface(quads[i].copy(), images[i]) for i in range(4)]
+
+
+def furniture(room: Room, rng: np.random.Generator) -> list[Surface]:
+    """Boxes standing against the walls, each a surface with a mottled colour of its own."""
+    out = []
+    for (a, d, wall_len, nrm), _ in zip(
+            (_walls(room)[int(i)] for i in rng.integers(4, size=room.furniture)),
+            range(room.furniture), strict=True):
+        w, depth, h = rng.uniform(0.5, 1.8), rng.uniform(0.35, 0.7), rng.uniform(0.45, 2.0)
+        u = rng.uniform(w / 2 + 0.1, wall_len - w / 2 - 0.1)
+        centre = a + d * u + nrm[:2] * (depth / 2 + 0.02)
+        ex, ey = np.abs(d) * w / 2 + np.abs(nrm[:2]) * depth / 2
+        colour = rng.uniform(0.1, 0.85, 3)
+        tex = _paint(colour, _mottle(rng, (64, 64), 0.08))
+        out.append(Surface(_box(centre, ex, ey, h), tex))
+    return out
+
+
+def _box(centre: np.ndarray, ex: float, ey: float, h: float) -> np.ndarray:
+    """(30, 8) float32: the top and four sides of a box standing on the floor."""
+    x0, x1, y0, y1 = centre[0] - ex, centre[0] + ex, centre[1] - ey, centre[1] + ey
+    faces = [
+        ([(x0, y0, h), (x1, y0, h), (x1, y1, h), (x0, y1, h)], (0, 0, 1)),
+        ([(x0, y0, 0), (x1, y0, 0), (x1, y0, h), (x0, y0, h)], (0, -1, 0)),
+        ([(x1, y1, 0), (x0, y1, 0), (x0, y1, h), (x1, y1, h)], (0, 1, 0)),
+        ([(x0, y1, 0), (x0, y0, 0), (x0, y0, h), (x0, y1, h)], (-1, 0, 0)),
+        ([(x1, y0, 0), (x1, y1, 0), (x1, y1, h), (x1, y0, h)], (1, 0, 0)),
+    ]
+    uv = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    return np.concatenate([_quad([(*p, *n, *t) for p, t in zip(c, uv, strict=True)])
+                           for c, n in faces])

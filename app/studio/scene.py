@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 
 from mocap.model import read_yaml
@@ -39,6 +39,18 @@ class Room:
     grain: float
     texture_seed: int
     sky: RGB
+    pictures: int = 0       # framed pictures on the walls
+    furniture: int = 0      # boxes (cupboards, tables, crates) along the walls
+    doorway: int = 0        # 1: a doorway in one wall, dark beyond
+    decor_seed: int = 0     # where the pictures, furniture and doorway go
+
+
+@dataclass(frozen=True)
+class Lamp:
+    """A further directional light: its travel direction and its diffuse strength."""
+
+    direction: tuple[float, float, float]
+    diffuse: float
 
 
 @dataclass(frozen=True)
@@ -48,6 +60,8 @@ class Light:
     diffuse: float
     shadow_map: int
     shadow_extent: float
+    softness: float = 1.0              # shadow penumbra, in shadow-map texels (x 1.5)
+    extra: tuple[Lamp, ...] = ()       # up to two more lights, each casting a shadow
 
 
 @dataclass(frozen=True)
@@ -57,6 +71,12 @@ class Clothing:
     skin: RGB
     hair: RGB
     shoes: RGB
+    girth: float = 1.0              # limb and trunk radii, times the 1.70 m actor's
+    sleeves: str = "elbow"          # long (to the wrist) | elbow | short | none
+    legs: str = "trousers"          # trousers | shorts (bare shins and knees)
+    hair_style: str = "short"       # none | short | long
+    pattern: str = "plain"          # plain | stripes | checks, on the shirt
+    pattern_colour: RGB = (1.0, 1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -81,6 +101,24 @@ class RenderSettings:
 
 
 @dataclass(frozen=True)
+class Response:
+    """One camera's fixed response: exposure (a brightness factor) and white balance
+    (per-channel factors, red first)."""
+
+    exposure: float
+    white_balance: tuple[float, float, float]
+
+
+CHOICES = {
+    "actor.sleeves": ("long", "elbow", "short", "none"),
+    "actor.legs": ("trousers", "shorts"),
+    "actor.hair_style": ("none", "short", "long"),
+    "actor.pattern": ("plain", "stripes", "checks"),
+}
+MAX_LAMPS = 2
+
+
+@dataclass(frozen=True)
 class Scene:
     room: Room
     light: Light
@@ -88,6 +126,7 @@ class Scene:
     noise: Noise
     motion: MotionTiming
     render: RenderSettings
+    cameras: Mapping[str, Response] = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, data: Mapping, source: str | None = None) -> Scene:
@@ -97,17 +136,18 @@ class Scene:
         _check_keys(data, cls, src, "")
         parts = {}
         for f in fields(cls):
+            if f.name not in data:
+                continue
             section = data[f.name]
             if not isinstance(section, Mapping):
                 raise SceneError(f"{src}: field '{f.name}': expected a mapping")
-            kind = _SECTIONS[f.name]
-            _check_keys(section, kind, src, f.name + ".")
-            parts[f.name] = kind(
-                **{
-                    g.name: _value(section[g.name], g.type, src, f"{f.name}.{g.name}")
-                    for g in fields(kind)
+            if f.name == "cameras":
+                parts[f.name] = {
+                    str(name): _section(resp, Response, src, f"cameras.{name}")
+                    for name, resp in section.items()
                 }
-            )
+                continue
+            parts[f.name] = _section(section, _SECTIONS[f.name], src, f.name)
         scene = cls(**parts)
         scene.validate(src)
         return scene
@@ -160,6 +200,27 @@ class Scene:
             raise SceneError(f"{src}: field 'noise': need sigma >= 0 and 0 <= gain < 0.5")
         if self.motion.initial_hold < 0 or self.render.margin < 0:
             raise SceneError(f"{src}: fields 'motion.initial_hold', 'render.margin': >= 0")
+        for name, allowed in CHOICES.items():
+            section, key = name.split(".")
+            v = getattr(getattr(self, section), key)
+            if v not in allowed:
+                raise SceneError(f"{src}: field '{name}': expected one of {list(allowed)}, "
+                                 f"got {v!r}")
+        if not 0.5 <= self.actor.girth <= 2.0 or self.light.softness <= 0:
+            raise SceneError(f"{src}: fields 'actor.girth' (0.5-2), 'light.softness' (> 0)")
+        if len(self.light.extra) > MAX_LAMPS:
+            raise SceneError(f"{src}: field 'light.extra': at most {MAX_LAMPS} more lights")
+        for i, lamp in enumerate(self.light.extra):
+            if not lamp.direction[2] < 0 or lamp.diffuse < 0:
+                raise SceneError(f"{src}: field 'light.extra[{i}]': the light must travel "
+                                 f"downwards (z < 0) with diffuse >= 0")
+        for name in ("pictures", "furniture", "doorway"):
+            if getattr(self.room, name) < 0:
+                raise SceneError(f"{src}: field 'room.{name}': must be >= 0")
+        for name, r in self.cameras.items():
+            if not (r.exposure > 0 and all(w > 0 for w in r.white_balance)):
+                raise SceneError(f"{src}: field 'cameras.{name}': exposure and white_balance "
+                                 f"must be > 0")
 
 
 _SECTIONS = {
@@ -176,11 +237,25 @@ def _names(kind) -> list[str]:
     return [f.name for f in fields(kind)]
 
 
+def _required(f) -> bool:
+    return f.default is MISSING and f.default_factory is MISSING
+
+
+def _section(section, kind, src: str, name: str):
+    """A mapping checked and read into dataclass ``kind``; fields with a default may
+    be left out."""
+    if not isinstance(section, Mapping):
+        raise SceneError(f"{src}: field '{name}': expected a mapping")
+    _check_keys(section, kind, src, name + ".")
+    return kind(**{g.name: _value(section[g.name], g.type, src, f"{name}.{g.name}")
+                   for g in fields(kind) if g.name in section})
+
+
 def _check_keys(data: Mapping, kind, src: str, prefix: str) -> None:
     names = _names(kind)
-    for n in names:
-        if n not in data:
-            raise SceneError(f"{src}: field '{prefix}{n}': missing")
+    for f in fields(kind):
+        if _required(f) and f.name not in data:
+            raise SceneError(f"{src}: field '{prefix}{f.name}': missing")
     unknown = sorted(set(data) - set(names))
     if unknown:
         raise SceneError(f"{src}: field '{prefix}{unknown[0]}': unknown; expected {names}")
@@ -212,6 +287,14 @@ def _value(value, typ, src: str, name: str):
         if isinstance(value, bool) or not isinstance(value, int):
             raise SceneError(f"{where}: expected an integer, got {value!r}")
         return value
+    if typ == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{where}: expected a word, got {value!r}")
+        return value
+    if typ == "tuple[Lamp, ...]":
+        if not isinstance(value, list | tuple):
+            raise SceneError(f"{where}: expected a list of lights {_names(Lamp)}")
+        return tuple(_section(v, Lamp, src, f"{name}[{i}]") for i, v in enumerate(value))
     n = 2 if typ == "tuple[float, float]" else 3
     if not isinstance(value, list | tuple) or len(value) != n:
         raise SceneError(f"{where}: expected a list of {n} numbers, got {value!r}")

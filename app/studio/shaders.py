@@ -168,3 +168,64 @@ uniform sampler2D u_plate;
 out vec4 f_color;
 void main() { f_color = texelFetch(u_plate, ivec2(gl_FragCoord.xy), 0); }
 """
+
+
+def multi_light(n: int) -> dict[str, tuple[str, str]]:
+    """The room, shadow-patch and actor programs for ``n`` (2 or 3) directional lights,
+    each with its shadow map (light 0 keeps the one-light names; light i the suffix i).
+    One light uses the sources above unchanged."""
+    extra = range(1, n)
+    decl = "".join(
+        f"uniform sampler2DShadow u_shadow{i};\nuniform vec3 u_to_light{i};\n"
+        f"uniform float u_diffuse{i};\nuniform float u_floor_lit{i};\n" for i in extra)
+    common = SHADING + decl + """
+float pcf(sampler2DShadow m, vec4 lp) {
+    vec3 c = lp.xyz / lp.w * 0.5 + 0.5;
+    if (c.x <= 0.0 || c.y <= 0.0 || c.x >= 1.0 || c.y >= 1.0 || c.z >= 1.0) return 1.0;
+    float s = 0.0;
+    s += texture(m, vec3(c.xy + vec2(-1.5, -0.5) * u_texel, c.z));
+    s += texture(m, vec3(c.xy + vec2(0.5, -1.5) * u_texel, c.z));
+    s += texture(m, vec3(c.xy + vec2(1.5, 0.5) * u_texel, c.z));
+    s += texture(m, vec3(c.xy + vec2(-0.5, 1.5) * u_texel, c.z));
+    return 0.25 * s;
+}
+
+float tap(sampler2DShadow m, vec4 lp) {
+    vec3 c = lp.xyz / lp.w * 0.5 + 0.5;
+    return texture(m, c);
+}
+"""
+    room = ("#version 330\nuniform sampler2D u_texture;\nin vec3 v_normal;\nin vec2 v_uv;\n"
+            + common + "void main() {\n    vec3 n = normalize(v_normal);\n"
+            "    float k = u_ambient + u_diffuse * max(dot(n, u_to_light), 0.0);\n"
+            + "".join(f"    k += u_diffuse{i} * max(dot(n, u_to_light{i}), 0.0);\n"
+                      for i in extra)
+            + "    f_color = vec4((texture(u_texture, v_uv).rgb * k).bgr, 1.0);\n}\n")
+    lights_out = "".join(f"uniform mat4 u_light_proj{i};\nout vec4 v_light{i};\n" for i in extra)
+    lights_in = "".join(f"in vec4 v_light{i};\n" for i in extra)
+    shadow_v = SHADOW_VERTEX.replace("out vec4 v_light;", "out vec4 v_light;\n" + lights_out)
+    shadow_v = shadow_v.replace("}\n", "".join(
+        f"    v_light{i} = u_light_proj{i} * vec4(in_pos + vec3(0.0, 0.0, 0.004), 1.0);\n"
+        for i in extra) + "}\n")
+    shadow_f = ("#version 330\nin vec4 v_light;\n" + lights_in + "uniform float u_floor_lit;\n"
+                + common + "void main() {\n"
+                "    float full = u_ambient + u_diffuse * u_floor_lit;\n"
+                "    float lit = u_ambient + u_diffuse * u_floor_lit * pcf(u_shadow, v_light);\n"
+                + "".join(f"    full += u_diffuse{i} * u_floor_lit{i};\n"
+                          f"    lit += u_diffuse{i} * u_floor_lit{i} * pcf(u_shadow{i}, "
+                          f"v_light{i});\n" for i in extra)
+                + "    float f = lit / full;\n    f_color = vec4(f, f, f, 1.0);\n}\n")
+    actor_v = ACTOR_VERTEX.replace("out vec4 v_light;", "out vec4 v_light;\n" + lights_out)
+    actor_v = actor_v.replace("    gl_Position = u_view_proj * world;", "".join(
+        f"    v_light{i} = u_light_proj{i} * vec4(world.xyz + 0.012 * v_normal, 1.0);\n"
+        for i in extra) + "    gl_Position = u_view_proj * world;")
+    terms = [("", "")] + [(str(i), str(i)) for i in extra]
+    actor_f = ("#version 330\nin vec3 v_normal;\nin vec3 v_color;\nin vec4 v_light;\n"
+               + lights_in + common + "void main() {\n    vec3 n = normalize(v_normal);\n"
+               "    float k = u_ambient;\n    float d;\n"
+               + "".join(f"    d = dot(n, u_to_light{a});\n"
+                         f"    k += u_diffuse{a} * max(d, 0.0) * "
+                         f"(d > 0.0 ? tap(u_shadow{b}, v_light{b}) : 1.0);\n" for a, b in terms)
+               + "    f_color = vec4((v_color * k).bgr, 1.0);\n}\n")
+    return {"room": (ROOM_VERTEX, room), "shadow": (shadow_v, shadow_f),
+            "actor": (actor_v, actor_f)}

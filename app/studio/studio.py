@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from app.studio.actor import ActorMesh, build_actor
@@ -25,9 +26,21 @@ from app.studio.noise import SensorNoise
 from app.studio.program import Program
 from app.studio.render import Renderer, bone_matrices
 from app.studio.room import build_room
-from app.studio.scene import Scene
+from app.studio.scene import Response, Scene
 from app.studio.skeleton import Skeleton
 from mocap.model import JOINTS, Body, Pose, Rig
+
+
+def response_lut(response: Response | None) -> np.ndarray | None:
+    """(1, 256, 3) uint8 per-channel table (BGR) of a camera's exposure and white
+    balance, or None for the identity."""
+    if response is None:
+        return None
+    bgr = response.exposure * np.asarray(response.white_balance[::-1], float)
+    if np.all(bgr == 1.0):
+        return None
+    lut = np.clip(np.arange(256)[:, None] * bgr[None] + 0.5, 0, 255).astype(np.uint8)
+    return lut[None]
 
 
 class Studio:
@@ -67,6 +80,7 @@ class Studio:
         self.renderer = Renderer(rig, self.scene, self.actor, build_room(self.scene.room))
         sizes = [c.size for c in rig]
         self.noise = SensorNoise(self.scene.noise, self.seed, sizes) if noise else None
+        self._response = [response_lut(self.scene.cameras.get(c.name)) for c in rig]
         self.frame = -1
         self.t = float("nan")
         self.truth: Pose | None = None
@@ -82,6 +96,7 @@ class Studio:
         """
         if self._plates is None:
             images = [p.copy() for p in self.renderer.plates]
+            self._respond(images)
             if self.noise is not None:
                 self.noise.apply(images, None)
             self._plates = dict(zip(self.rig.names, images, strict=True))
@@ -101,6 +116,7 @@ class Studio:
         landmarks = self.skeleton.landmarks(W, P)
         gains = self.noise.gains(frame) if self.noise is not None else None
         images = self.renderer.render(self._bones, np.concatenate([P, landmarks]), gains)
+        self._respond(images)
         if self.noise is not None:
             self.noise.apply(images, frame)
         self.frame, self.t = frame, t
@@ -126,6 +142,12 @@ class Studio:
         if self._bones is None:
             raise RuntimeError("studio.surface_points(): no frame yet")
         return self.actor.world(self._bones[:, :3, :3], self._bones[:, :3, 3])
+
+    def _respond(self, images: list[np.ndarray]) -> None:
+        """Apply each camera's exposure and white balance in place (rig order)."""
+        for img, lut in zip(images, self._response, strict=True):
+            if lut is not None:
+                cv2.LUT(img, lut, dst=img)
 
     def _motion(self, t: float):
         m = self.program.sample(t)

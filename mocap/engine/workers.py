@@ -31,23 +31,31 @@ from mocap.views.analyzer import ViewAnalyzer, ViewRecord
 from mocap.views.silhouette import Background, SilhouetteParams
 
 
-def _attach(in_name: str, out_name: str, k: int, n: int, shape):
-    """In a child: the blocks of :class:`_ChildWork` and their arrays: ``k`` images in,
-    ``n`` silhouettes and a top view's arm-free region out."""
+def _carve(buf, shapes) -> list[np.ndarray]:
+    """uint8 arrays of the given shapes, one after the other in ``buf``."""
+    out, offset = [], 0
+    for shape in shapes:
+        out.append(np.ndarray(shape, np.uint8, buffer=buf, offset=offset))
+        offset += int(np.prod(shape))
+    return out
+
+
+def _attach(in_name: str, out_name: str, layout):
+    """In a child: the blocks of :class:`_ChildWork` and their arrays (``layout``: the
+    shapes in, then out): images in; every camera's silhouette and a top view's
+    arm-free region out. Cameras may differ in image size."""
     shm_in = shared_memory.SharedMemory(name=in_name)
     shm_out = shared_memory.SharedMemory(name=out_name)
-    return (shm_in, shm_out, np.ndarray((k, *shape, 3), np.uint8, buffer=shm_in.buf),
-            np.ndarray((n + 1, *shape), np.uint8, buffer=shm_out.buf))
+    return (shm_in, shm_out, _carve(shm_in.buf, layout[0]), _carve(shm_out.buf, layout[1]))
 
 
 def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name,
-           shape) -> None:
+           layout) -> None:
     cv2.setNumThreads(1)  # the calling process has the other core: OpenCV's own
     # threads here would only spin beside it (measured: 0.86-1.0 of the time a frame)
     rig, body = Rig.from_dict(rig_dict), Body.from_dict(body_dict)
     index = {c.name: i for i, c in enumerate(rig)}
-    shm_in, shm_out, images, masks = _attach(in_name, out_name, len(cameras), len(rig),
-                                             shape)
+    shm_in, shm_out, images, masks = _attach(in_name, out_name, layout)
     analyzers = [ViewAnalyzer(name, role, Background.from_plate(plate), params)
                  for (name, role), plate in zip(cameras, plates, strict=True)]
     conn.send("ready")
@@ -74,10 +82,10 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
                 if rec.found:
                     own[a.camera] = rec.mask
                 if rec.mask is not None:
-                    masks[index[a.camera]] = rec.mask
+                    masks[index[a.camera]][...] = rec.mask
                     rec.mask = None  # travels through shared memory
                 if rec.core is not None:  # the top view's arm-free region, likewise
-                    masks[len(rig)] = rec.core
+                    masks[len(rig)][...] = rec.core
                     rec.core = True
                 out[a.camera] = rec
             part = None
@@ -91,10 +99,10 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
         conn.close()
 
 
-def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> None:
+def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout) -> None:
     cv2.setNumThreads(1)  # as in _child
     rig = Rig.from_dict(rig_dict)
-    shm_in, shm_out, images, masks = _attach(in_name, out_name, len(rig), len(rig), shape)
+    shm_in, shm_out, images, masks = _attach(in_name, out_name, layout)
     analyzers = [ViewAnalyzer(c.name, c.role, Background.from_plate(plate), params)
                  for c, plate in zip(rig, plates, strict=True)]
     last_found: list[str] = []  # the cameras that saw the person, last frame set
@@ -119,9 +127,9 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, shape) -> 
                     continue
                 rec = a.segment(images[i])
                 if rec.mask is not None:  # travels through shared memory
-                    masks[i], rec.mask = rec.mask, True
+                    masks[i][...], rec.mask = rec.mask, True
                 if rec.core is not None:
-                    masks[len(rig)], rec.core = rec.core, True
+                    masks[len(rig)][...], rec.core = rec.core, True
                 out[a.camera] = rec
             last_found = [n for n, r in out.items() if r.found]
             conn.send(out)
@@ -136,13 +144,18 @@ class _ChildWork:
     """A spawned child with two shared-memory blocks: ``k`` images in, the rig's
     silhouettes (and a top view's arm-free region) out. Close it (or use ``with``)."""
 
-    def _open(self, rig: Rig, who: str, k: int) -> None:
-        self.shape = _common_shape(rig, who)
-        (h, w), n = self.shape, len(rig)
-        self._in = shared_memory.SharedMemory(create=True, size=k * h * w * 3)
-        self._out = shared_memory.SharedMemory(create=True, size=(n + 1) * h * w)
-        self._images = np.ndarray((k, h, w, 3), np.uint8, buffer=self._in.buf)
-        self._masks = np.ndarray((n + 1, h, w), np.uint8, buffer=self._out.buf)
+    def _open(self, rig: Rig, names: Sequence[str]) -> None:
+        """Blocks for the images of cameras ``names`` in, and every camera's silhouette
+        and the top view's arm-free region out, each at its camera's image size."""
+        shape = {c.name: (c.size[1], c.size[0]) for c in rig}
+        tops = [c.name for c in rig if c.role == "top"]
+        core = shape[tops[0]] if tops else (1, 1)
+        self.layout = ([(*shape[n], 3) for n in names], [shape[c.name] for c in rig] + [core])
+        size_in, size_out = (max(1, sum(int(np.prod(s)) for s in part)) for part in self.layout)
+        self._in = shared_memory.SharedMemory(create=True, size=size_in)
+        self._out = shared_memory.SharedMemory(create=True, size=size_out)
+        self._images = _carve(self._in.buf, self.layout[0])
+        self._masks = _carve(self._out.buf, self.layout[1])
         self._proc = None
 
     def close(self) -> None:
@@ -181,10 +194,10 @@ class SegmentWorker(_ChildWork):
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
                  params: SilhouetteParams | None = None) -> None:
         self.names = rig.names
-        self._open(rig, "SegmentWorker", len(rig))
+        self._open(rig, rig.names)
         self._conn, self._proc = _spawn(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
-            self._in.name, self._out.name, self.shape))
+            self._in.name, self._out.name, self.layout))
         self._pending: list[str] = []  # the answers asked for, in order
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
@@ -194,7 +207,7 @@ class SegmentWorker(_ChildWork):
             img = frames.get(name)
             present.append(img is not None)
             if img is not None:
-                self._images[i] = img
+                self._images[i][...] = img
         self._conn.send(("segment", present))
         self._pending.append("segment")
 
@@ -235,14 +248,6 @@ class SegmentWorker(_ChildWork):
             self.drain()  # else the child may wait to send an answer nobody reads
         super().close()
 
-
-
-def _common_shape(rig: Rig, who: str) -> tuple[int, int]:
-    shapes = {(c.size[1], c.size[0]) for c in rig}
-    if len(shapes) != 1:
-        raise ValueError(f"{who}: the rig's cameras differ in image size {sorted(shapes)}; "
-                         "run the engine with processes=1")
-    return shapes.pop()
 
 
 def _spawn(target, args):
@@ -286,11 +291,11 @@ class ViewWorker(_ChildWork):
     ) -> None:
         self.cameras = [(rig[n].name, rig[n].role) for n in names]
         self._index = {c.name: i for i, c in enumerate(rig)}
-        self._open(rig, "ViewWorker", len(self.cameras))
+        self._open(rig, [n for n, _ in self.cameras])
         self._conn, self._proc = _spawn(_child, (
             rig.to_dict(), body.to_dict(), self.cameras,
             [np.asarray(plates[n]) for n, _ in self.cameras],
-            params, self._in.name, self._out.name, self.shape))
+            params, self._in.name, self._out.name, self.layout))
         self._pending: list[bool] | None = None
         self._legs_pending = False
 
@@ -310,7 +315,7 @@ class ViewWorker(_ChildWork):
             img = frames.get(name)
             present.append(img is not None)
             if img is not None:
-                self._images[i] = img
+                self._images[i][...] = img
         self._conn.send((present, {n: hints[n] for n, _ in self.cameras if n in hints}, grid))
         self._pending = present
 
@@ -332,7 +337,7 @@ class ViewWorker(_ChildWork):
         """Start :func:`mocap.fusion.legs.finish_legs` on ``job``; ``masks``: the silhouettes
         of the cameras this worker does not analyse (its own it has)."""
         for name, m in masks.items():
-            self._masks[self._index[name]] = m
+            self._masks[self._index[name]][...] = m
         self._conn.send(("legs", job))
         self._legs_pending = True
 

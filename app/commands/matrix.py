@@ -1,0 +1,82 @@
+"""``kickcap matrix``: the engine across seeded studio varieties and motions."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from mocap.model import JOINTS
+
+
+def register(sub) -> None:
+    p = sub.add_parser("matrix", help="measure the engine across studio varieties x motions")
+    p.add_argument("--varieties", default="1000-1023",
+                   help="variety numbers and ranges (default %(default)s; settings are tuned "
+                        "on 1-999, figures reported on 1000 and up)")
+    p.add_argument("--motions", default="walk,kick,punch,dance_a", help="default %(default)s")
+    p.add_argument("--seconds", type=float, default=8.0, help="take length (default 8)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    p.add_argument("--out", default="out/matrix", help="results folder (default %(default)s)")
+    p.add_argument("--cache", help="rendered takes, kept between runs (default OUT/takes)")
+    p.add_argument("--processes", type=int, default=2, choices=(1, 2))
+    p.add_argument("--peer", action="store_true",
+                   help="also score the MediaPipe peer on the same takes (pip install -e "
+                        "'.[peers]')")
+    p.add_argument("--pictures", type=int, default=4, help="worst takes to picture (default 4)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from app.matrix import Cell, parse_varieties
+    from app.matrix import run as run_matrix
+    from app.studio.program import clip_names
+
+    varieties = parse_varieties(args.varieties)
+    motions = [m.strip() for m in args.motions.split(",") if m.strip()]
+    unknown = [m for m in motions if m not in clip_names()]
+    if unknown or not motions:
+        raise ValueError(f"--motions: unknown motion {unknown[0] if unknown else '(none)'!r}; "
+                         f"the motions are {', '.join(clip_names())}")
+    if args.seconds <= 0:
+        raise ValueError(f"--seconds: expected a positive number, got {args.seconds}")
+    out = Path(args.out)
+    cache = Path(args.cache) if args.cache else out / "takes"
+    cells = [Cell(v, m, args.seconds, args.seed) for v in varieties for m in motions]
+    t0 = time.perf_counter()
+    result = run_matrix(cells, cache, out, args.processes, args.peer, progress=not args.json,
+                        worst_pictures=args.pictures)
+    result["seconds_taken"] = round(time.perf_counter() - t0, 1)
+    if args.json:
+        print(json.dumps(result, indent=1))
+        return 0
+    _print(result["takes"], "engine")
+    if "peer" in result:
+        _print(result["peer"]["takes"], "peer (MediaPipe per view + DLT)")
+    print("worst take per landmark (engine, median / p95 mm, share estimated):")
+    for name, w in result["worst"].items():
+        med = "not estimated" if w["median_mm"] is None else \
+            f"{w['median_mm']:.0f} / {w['p95_mm']:.0f}"
+        print(f"  {name:11s} {w['variety']} {w['motion']:8s} {med}, {w['estimated']:.0%}")
+    print(f"wrote {out}/matrix.json, matrix.md, heatmap.png and {len(result['pictures'])} "
+          f"worst-take pictures in {result['seconds_taken']:.0f} s")
+    return 0
+
+
+def _print(takes: list[dict], who: str) -> None:
+    groups = {"head": ["head"], "trunk": ["torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"],
+              "hands": ["l_hand", "r_hand"], "feet": ["l_foot", "r_foot"],
+              "elbows": ["l_elbow", "r_elbow"], "knees": ["l_knee", "r_knee"]}
+    print(f"{who}: median mm (worst of the group), least share estimated")
+    print(f"  {'take':16s} {'pooled':>6s} " + " ".join(f"{g:>6s}" for g in groups) + "  estim.")
+    for t in takes:
+        cells = []
+        for names in groups.values():
+            v = [t["landmarks"][n]["median_mm"] for n in names]
+            cells.append("     -" if any(x is None for x in v) else f"{max(v):6.0f}")
+        est = min(t["landmarks"][n]["estimated"] for n in JOINTS)
+        pooled = t["pooled_median_mm"]
+        print(f"  {t['variety']:<5d} {t['motion']:10s} "
+              f"{'-' if pooled is None else f'{pooled:6.0f}':>6s} " + " ".join(cells)
+              + f"  {est:5.0%}")
