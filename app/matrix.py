@@ -231,10 +231,11 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
                             **score(est, truth)})
         if peer:
             from app.peers.mediapipe_pose import run_peer
+            from app.take import Take
 
-            path = cache / cell.key / "peer.jsonl"
+            path = cache / cell.key / "peer.jsonl"  # the peer does not change: cached
             if not path.exists():
-                run_peer(take, path.with_suffix(".part"), progress=False)
+                run_peer(Take.open(take), path.with_suffix(".part"), progress=False)
                 path.with_suffix(".part").rename(path)
             peer_rows.append({"variety": cell.variety, "motion": cell.motion,
                               **score(Recording.load(path).positions, truth)})
