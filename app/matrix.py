@@ -245,6 +245,9 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
     if peer:
         result["peer"] = {"takes": peer_rows, "worst": worst(peer_rows)}
         md.append(table(peer_rows, "peer: MediaPipe Pose per view + DLT"))
+        result["versus"] = [{"variety": e["variety"], "motion": e["motion"],
+                             "engine_mm": e["pooled_median_mm"], "peer_mm": q["pooled_median_mm"]}
+                            for e, q in zip(engine_rows, peer_rows, strict=True)]
         heat_map(peer_rows, out / "heatmap_peer.png", "peer (MediaPipe + DLT): median, mm")
     ranked = sorted(engine_rows, key=lambda t: -(t["pooled_median_mm"] or 1e9))
     result["pictures"] = []

@@ -6,8 +6,6 @@ import json
 import time
 from pathlib import Path
 
-from mocap.model import JOINTS
-
 
 def register(sub) -> None:
     p = sub.add_parser("matrix", help="measure the engine across studio varieties x motions")
@@ -51,9 +49,22 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
-    _print(result["takes"], "engine")
+    from app.matrix import table
+
+    print(table(result["takes"], "kickcap engine"))
+    print()
     if "peer" in result:
-        _print(result["peer"]["takes"], "peer (MediaPipe per view + DLT)")
+        print(table(result["peer"]["takes"], "peer: MediaPipe Pose per view + DLT"))
+        print()
+    pooled = [t["pooled_median_mm"] for t in result["takes"] if t["pooled_median_mm"]]
+    print(f"engine: pooled median over the takes' pooled medians {_median(pooled)} mm")
+    if "versus" in result:
+        v = result["versus"]
+        wins = sum(1 for x in v if x["engine_mm"] is not None and x["peer_mm"] is not None
+                   and x["engine_mm"] < x["peer_mm"])
+        peer = [x["peer_mm"] for x in v if x["peer_mm"]]
+        print(f"peer: {_median(peer)} mm; the engine's pooled median below the peer's on "
+              f"{wins} of {len(v)} takes")
     print("worst take per landmark (engine, median / p95 mm, share estimated):")
     for name, w in result["worst"].items():
         med = "not estimated" if w["median_mm"] is None else \
@@ -64,19 +75,7 @@ def run(args) -> int:
     return 0
 
 
-def _print(takes: list[dict], who: str) -> None:
-    groups = {"head": ["head"], "trunk": ["torso", "l_shoulder", "r_shoulder", "l_hip", "r_hip"],
-              "hands": ["l_hand", "r_hand"], "feet": ["l_foot", "r_foot"],
-              "elbows": ["l_elbow", "r_elbow"], "knees": ["l_knee", "r_knee"]}
-    print(f"{who}: median mm (worst of the group), least share estimated")
-    print(f"  {'take':16s} {'pooled':>6s} " + " ".join(f"{g:>6s}" for g in groups) + "  estim.")
-    for t in takes:
-        cells = []
-        for names in groups.values():
-            v = [t["landmarks"][n]["median_mm"] for n in names]
-            cells.append("     -" if any(x is None for x in v) else f"{max(v):6.0f}")
-        est = min(t["landmarks"][n]["estimated"] for n in JOINTS)
-        pooled = t["pooled_median_mm"]
-        print(f"  {t['variety']:<5d} {t['motion']:10s} "
-              f"{'-' if pooled is None else f'{pooled:6.0f}':>6s} " + " ".join(cells)
-              + f"  {est:5.0%}")
+def _median(values: list[float]) -> str:
+    import statistics
+
+    return f"{statistics.median(values):.0f}" if values else "-"

@@ -90,6 +90,7 @@ class ViewAnalysis:
         self.hull_part = None
         self.hull_time = 0.0
         self._share_ahead: np.ndarray | None = None  # the next set's share asked here
+        self.hull_miss_share = 0.0  # find_trunk's miss_share, where the child searches it
 
     def check_frames(self, frames: dict[str, np.ndarray | None]) -> None:
         """Refuse, naming the camera, a frame that is not an (H, W, 3) uint8 image of
@@ -155,7 +156,7 @@ class ViewAnalysis:
         out.update(theirs)
         if part is not None and their_part is not None:
             self.hull_part = (grid[0], {n: out[n].mask for n in part[0] + their_part[0]},
-                              part[1] & their_part[1])
+                              part[1] + their_part[1])
         return {c.name: out[c.name] for c in self.rig if c.name in out}
 
     # --- a sequence ---------------------------------------------------------------
@@ -168,7 +169,8 @@ class ViewAnalysis:
         if self.worker is not None:
             self.worker.close()
             self.worker = None
-        self.segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params)
+        self.segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params,
+                                       self.hull_miss_share)
         for cam in self.rig:
             if cam.name not in self.analyzers:
                 self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)

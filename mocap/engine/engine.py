@@ -117,6 +117,7 @@ class Engine:
         self.top = tops[0] if tops else None
         self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,
                                   self.params.threads, silhouette_params)
+        self.views.hull_miss_share = self.params.hull_miss_share
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = selection.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
@@ -312,7 +313,8 @@ class Engine:
             known, trunk_fit = self.views.known_hull(start, records) or (None, False)
             if trunk_fit is False or known[0] != found:  # not searched, or in other views
                 trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
-                                            start, self._trunk_radius(), known=known)
+                                            start, self._trunk_radius(), known=known,
+                                            miss_share=prm.hull_miss_share)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:
@@ -339,7 +341,8 @@ class Engine:
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
-                mid_hip, mid_sh, up = trunk.hull_trunk(trunk_fit, body, head)
+                mid_hip, mid_sh, up = trunk.hull_trunk(trunk_fit, body, head,
+                                                       prm.trunk_from_head)
             else:
                 mid_hip, mid_sh, up = trunk.paper_trunk(self.top, top_rec, body, mid_hip, head)
             c_trunk = 0.9 if trunk_fit is not None else (

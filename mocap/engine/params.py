@@ -45,6 +45,12 @@ class EngineParams:
             eval``, it places the trunk several times nearer the truth.
         trunk_radius: the hull sphere's radius, in units of ``shoulder_height`` (half
             the trunk's length).
+        hull_miss_share: the share of the views whose silhouette may rule a point out
+            and it still counts as in the trunk's hull (rounded down:
+            :func:`mocap.fusion.hull.misses_allowed`; 0, the strict hull).
+        trunk_from_head: metres the hull trunk may slide along its axis to where the
+            body's lengths put it below the head top (:func:`mocap.fusion.trunk.hull_trunk`;
+            0: where the hull's centroid is).
         flat_below: trunk flatness under which the hull's shoulder line does not
             update the facing (fully trusted from ``flat_below + 0.3``).
         head_radius: metres from the hull trunk's axis end (a trunk and a head above
@@ -97,6 +103,8 @@ class EngineParams:
     elbow_margin: float = 0.05
     trunk: str = "hull"
     trunk_radius: float = 1.35
+    hull_miss_share: float = 0.0
+    trunk_from_head: float = 0.0
     flat_below: float = 1.1
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35

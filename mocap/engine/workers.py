@@ -99,7 +99,8 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
         conn.close()
 
 
-def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout) -> None:
+def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
+                   miss_share) -> None:
     cv2.setNumThreads(1)  # as in _child
     rig = Rig.from_dict(rig_dict)
     shm_in, shm_out, images, masks = _attach(in_name, out_name, layout)
@@ -119,7 +120,8 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout) ->
                 index = {c.name: i for i, c in enumerate(rig)}
                 own = [masks[index[n]] for n in names]
                 part = hull.trunk_share(rig, dict(zip(names, own, strict=True)), grid)
-                conn.send((*part, hull.find_trunk(rig, names, own, *grid, known=part)))
+                conn.send((*part, hull.find_trunk(rig, names, own, *grid, known=part,
+                                                  miss_share=miss_share)))
                 continue
             out = {}
             for i, a in enumerate(analyzers):
@@ -192,12 +194,12 @@ class SegmentWorker(_ChildWork):
     """
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
-                 params: SilhouetteParams | None = None) -> None:
+                 params: SilhouetteParams | None = None, miss_share: float = 0.0) -> None:
         self.names = rig.names
         self._open(rig, rig.names)
         self._conn, self._proc = _spawn(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
-            self._in.name, self._out.name, self.layout))
+            self._in.name, self._out.name, self.layout, miss_share))
         self._pending: list[str] = []  # the answers asked for, in order
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:

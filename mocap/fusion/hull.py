@@ -84,6 +84,21 @@ def slice_maps(rig: Rig, names: Sequence[str], grid: SliceGrid) -> np.ndarray:
     return fine.reshape(len(names), 2, len(grid.zs) * grid.n, grid.n)
 
 
+def hull_misses(
+    rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], grid: SliceGrid
+) -> np.ndarray:
+    """(len(zs), n, n) uint8: at each grid point, how many of the named cameras' silhouettes
+    rule it out. A point outside a camera's image is not ruled out by that camera."""
+    miss = np.zeros(len(grid.zs) * grid.n * grid.n, np.uint8)
+    if names:
+        maps = slice_maps(rig, names, grid)
+        for (mx, my), mask in zip(maps, masks, strict=True):
+            s = cv2.remap(mask, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                          borderValue=255)
+            miss += (s.ravel() == 0)
+    return miss.reshape(len(grid.zs), grid.n, grid.n)
+
+
 def hull_slices(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], grid: SliceGrid
 ) -> np.ndarray:
@@ -91,24 +106,24 @@ def hull_slices(
 
     A point outside a camera's image is not ruled out by that camera.
     """
-    if not names:
-        return np.zeros((len(grid.zs), grid.n, grid.n), bool)
-    maps = slice_maps(rig, names, grid)
-    inside = None
-    for (mx, my), mask in zip(maps, masks, strict=True):
-        s = cv2.remap(mask, mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
-                      borderValue=255)
-        inside = s if inside is None else cv2.bitwise_and(inside, s)
-    return inside.reshape(len(grid.zs), grid.n, grid.n) > 0
+    return hull_misses(rig, names, masks, grid) == 0
+
+
+def misses_allowed(views: int, share: float) -> int:
+    """How many of ``views`` silhouettes may rule a point out and it still counts as in
+    the hull: ``share`` of them, rounded down (0: the strict visual hull). A silhouette
+    that lost part of the person (dark clothing on a background of its colour) then
+    does not cut that part out of the hull."""
+    return int(np.floor(share * views + 1e-9))
 
 
 def trunk_share(rig: Rig, masks: dict[str, np.ndarray], grid: tuple
                 ) -> tuple[list[str], np.ndarray]:
     """Some views' share of the trunk's hull, for :func:`find_trunk`'s ``known``:
-    ``(cameras, slices)`` of those silhouettes (camera -> mask) on
-    :func:`trunk_grid` ``(*grid)``."""
+    ``(cameras, misses)`` of those silhouettes (camera -> mask) on
+    :func:`trunk_grid` ``(*grid)`` (:func:`hull_misses`; shares add up)."""
     names = list(masks)
-    return names, hull_slices(rig, names, list(masks.values()), trunk_grid(*grid))
+    return names, hull_misses(rig, names, list(masks.values()), trunk_grid(*grid))
 
 
 @dataclass(frozen=True)
@@ -150,7 +165,7 @@ def find_trunk(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], start: np.ndarray,
     radius: float, cell: float = 0.03, cell_z: float = 0.05, iterations: int = 4,
     min_points: int = 30, top_beyond: float = 0.35, top_radius: float = 0.1,
-    known: tuple[Sequence[str], np.ndarray] | None = None,
+    known: tuple[Sequence[str], np.ndarray] | None = None, miss_share: float = 0.0,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -163,18 +178,21 @@ def find_trunk(
 
     Args:
         names, masks: the cameras with a silhouette, and those silhouettes.
-        known: ``(cameras, slices)``: :func:`hull_slices` of some of ``names`` on
-            :func:`trunk_grid` ``(start, radius, cell, cell_z)``, already sampled (by the process
-            that analysed those views); only the other cameras are sampled here.
+        known: ``(cameras, misses)``: :func:`hull_misses` of some of ``names`` on
+            :func:`trunk_grid` ``(start, radius, cell, cell_z)``, already sampled (by the
+            process that analysed those views); only the other cameras are sampled here.
+        miss_share: the share of the views that may rule a hull point out
+            (:func:`misses_allowed`).
     """
     grid = trunk_grid(start, radius, cell, cell_z)
     zs = grid.zs
     done = set(known[0]) if known is not None else set()
     rest = [i for i, n in enumerate(names) if n not in done]
-    inside = hull_slices(rig, [names[i] for i in rest], [masks[i] for i in rest], grid) \
+    misses = hull_misses(rig, [names[i] for i in rest], [masks[i] for i in rest], grid) \
         if rest or known is None else None
     if known is not None:
-        inside = known[1] if inside is None else inside & known[1]
+        misses = known[1] if misses is None else misses + known[1]
+    inside = misses <= misses_allowed(len(names), miss_share)
     k, r, c = np.nonzero(inside)
     if len(k) < min_points:
         return None
