@@ -99,7 +99,7 @@ def test_find_trunk_from_slices_sampled_elsewhere(rig):
     masks = silhouettes(rig, [ellipsoid_points(centre, frame, [0.18, 0.11, 0.27])])
     start, radius = centre + 0.05, 0.35
     some = rig.names[0::2]
-    part = hull.hull_slices(rig, some, [masks[rig.names.index(n)] for n in some],
+    part = hull.hull_misses(rig, some, [masks[rig.names.index(n)] for n in some],
                             hull.trunk_grid(start, radius))
     whole = hull.find_trunk(rig, rig.names, masks, start, radius)
     split = hull.find_trunk(rig, rig.names, masks, start, radius, known=(some, part))
@@ -107,13 +107,30 @@ def test_find_trunk_from_slices_sampled_elsewhere(rig):
     for a, b in zip(whole.__dict__.values(), split.__dict__.values(), strict=True):
         np.testing.assert_array_equal(a, b)
     # all views sampled elsewhere: nothing left to sample, the same trunk again
-    full = hull.hull_slices(rig, rig.names, masks, hull.trunk_grid(start, radius))
+    full = hull.hull_misses(rig, rig.names, masks, hull.trunk_grid(start, radius))
     alone = hull.find_trunk(rig, rig.names, masks, start, radius, known=(rig.names, full))
     np.testing.assert_array_equal(alone.centre, whole.centre)
-    # a wrong share (another camera's slices) changes it: the share is really used
+    # a wrong share (every point ruled out by those views) changes it: it is really used
     wrong = hull.find_trunk(rig, rig.names, masks, start, radius,
-                            known=(some, np.zeros_like(part)))
+                            known=(some, np.full_like(part, len(some))))
     assert wrong is None
+
+
+def test_a_view_that_lost_the_person_is_outvoted(rig):
+    """One silhouette empty (the person lost in that view): the strict hull has no
+    trunk; letting a share of the views miss a point finds it where it is."""
+    frame = tilted_frame(10, 0)
+    centre = np.array([0.05, 0.1, 1.1])
+    masks = silhouettes(rig, [ellipsoid_points(centre, frame, [0.18, 0.11, 0.27])])
+    start, radius = centre + 0.05, 0.35
+    whole = hull.find_trunk(rig, rig.names, masks, start, radius)
+    masks[1] = np.zeros_like(masks[1])
+    assert hull.find_trunk(rig, rig.names, masks, start, radius) is None
+    assert hull.misses_allowed(len(rig.names), 0.15) == (1 if len(rig.names) >= 7 else 0)
+    share = 1.0 / len(rig.names)
+    voted = hull.find_trunk(rig, rig.names, masks, start, radius, miss_share=share)
+    assert voted is not None
+    assert np.linalg.norm(voted.centre - whole.centre) < 0.03
 
 
 def test_find_trunk_without_a_person(rig):
@@ -188,3 +205,24 @@ def test_first_hull_point_is_the_top_of_what_the_top_camera_sees(rig):
     # a ray beside both boxes enters nothing
     assert first_hull_point(top, top.project(np.array([[0.4, -0.5, 1.0]]))[0], sils.inside,
                             2.2, 0.1) is None
+
+
+def test_the_trunk_slides_to_where_the_head_puts_it():
+    """A hull centroid 0.1 m too high (a heavy chest, legs lost): with trunk_from_head
+    the torso goes where the body's lengths put it below the head top, at most that far."""
+    from mocap.fusion.trunk import hull_trunk
+    from mocap.model import Body
+
+    body = Body.default()
+    torso = np.array([0.0, 0.0, body.torso_height])
+    head = np.array([0.0, 0.0, body.height])
+    up, across = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    fit = hull.Trunk(torso + [0.0, 0.0, 0.1], up, across, 1.5, 500)
+    hip, sh, _ = hull_trunk(fit, body, head)  # off: the centroid's height
+    assert abs(0.5 * (hip + sh)[2] - torso[2] - 0.1) < 1e-9
+    hip, sh, _ = hull_trunk(fit, body, head, from_head=0.2)
+    np.testing.assert_allclose(0.5 * (hip + sh), torso, atol=1e-9)
+    hip, sh, _ = hull_trunk(fit, body, head, from_head=0.04)  # at most 4 cm
+    assert abs(0.5 * (hip + sh)[2] - torso[2] - 0.06) < 1e-9
+    hip, sh, _ = hull_trunk(fit, body, np.full(3, np.nan), from_head=0.2)  # no head
+    assert abs(0.5 * (hip + sh)[2] - torso[2] - 0.1) < 1e-9
