@@ -342,7 +342,7 @@ class Engine:
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
                 mid_hip, mid_sh, up = trunk.hull_trunk(trunk_fit, body, head,
-                                                       prm.trunk_from_head)
+                                                       prm.trunk_from_head, prm.trunk_slack)
             else:
                 mid_hip, mid_sh, up = trunk.paper_trunk(self.top, top_rec, body, mid_hip, head)
             c_trunk = 0.9 if trunk_fit is not None else (

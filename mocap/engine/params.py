@@ -50,7 +50,14 @@ class EngineParams:
             :func:`mocap.fusion.hull.misses_allowed`; 0, the strict hull).
         trunk_from_head: metres the hull trunk may slide along its axis to where the
             body's lengths put it below the head top (:func:`mocap.fusion.trunk.hull_trunk`;
-            0: where the hull's centroid is).
+            0: where the hull's centroid is), less ``trunk_slack`` metres.
+
+    ``hull_miss_share``, ``trunk_from_head`` and ``trunk_slack`` were chosen on studio
+    varieties 11-14 (walk and kick, 4 s; never on 1000 and up) and the studio's own look
+    (20 s takes): the median of the eight variety takes' pooled medians went 121 -> 64 mm
+    (hull votes alone 101; the head without slack 51, but it moved the own look's punch
+    hands p95 98 -> 294 mm: a lean puts the head off the trunk's axis), the own look
+    within 3 mm of before on every figure.
         flat_below: trunk flatness under which the hull's shoulder line does not
             update the facing (fully trusted from ``flat_below + 0.3``).
         head_radius: metres from the hull trunk's axis end (a trunk and a head above
@@ -103,8 +110,9 @@ class EngineParams:
     elbow_margin: float = 0.05
     trunk: str = "hull"
     trunk_radius: float = 1.35
-    hull_miss_share: float = 0.0
-    trunk_from_head: float = 0.0
+    hull_miss_share: float = 0.15
+    trunk_from_head: float = 0.2
+    trunk_slack: float = 0.05
     flat_below: float = 1.1
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35

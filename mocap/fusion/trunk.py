@@ -63,21 +63,23 @@ def head_reach(body: Body, mid_hip: np.ndarray, fit: Trunk | None, radius: float
     return mid_hip, r + 0.15, max(0.2, r - 0.4)
 
 
-def hull_trunk(fit: Trunk, body: Body, head: np.ndarray, from_head: float = 0.0
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def hull_trunk(fit: Trunk, body: Body, head: np.ndarray, from_head: float = 0.0,
+               slack: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(mid_hip (3,), mid_shoulder (3,), upper trunk's unit direction (3,)) from the
     hull: the pelvis down the hull's axis; the spine bends, so the upper trunk points
     between the axis and the head when the head is known (measured: shoulders 10 mm
     nearer in punches).
 
     With ``from_head`` > 0 and the head known, the torso slides along the hull's axis
-    (by at most ``from_head`` metres) to where the body's lengths put it below the head
-    top: the hull's centroid is where the hull's mass is, which a heavy chest, a
-    silhouette that lost the legs or a rig that carves the hull unevenly moves."""
+    (by at most ``from_head`` metres) towards where the body's lengths put it below the
+    head top, less ``slack`` (a bent neck or a lean puts the head off the axis by a few
+    centimetres): the hull's centroid is where the hull's mass is, which a heavy chest,
+    a silhouette that lost the legs or a rig that carves the hull unevenly moves."""
     centre, up = fit.centre, fit.up
     if np.all(np.isfinite(head)):
         if from_head > 0:
             s = (head - centre) @ up - (body.shoulder_height + body.head_top_above_shoulders)
+            s = np.sign(s) * max(abs(s) - slack, 0.0)
             centre = centre + up * float(np.clip(s, -from_head, from_head))
         to_head = head - centre
         upper = up + to_head / np.linalg.norm(to_head)
