@@ -13,6 +13,7 @@ reported on 1000 and up, which nobody tunes on.
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -111,7 +112,9 @@ def score(positions: np.ndarray, truth: np.ndarray) -> dict:
     s = summarize(err)
     pooled = err[:, [JOINTS.index(j) for j in POOLED]]
     finite = pooled[np.isfinite(pooled)]
-    per_frame = np.nanmedian(np.where(np.isfinite(pooled), pooled, np.nan), axis=1)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a frame with nothing estimated
+        per_frame = np.nanmedian(pooled, axis=1)
     worst = int(np.nanargmax(per_frame)) if np.any(np.isfinite(per_frame)) else 0
     return {
         "landmarks": {j: {"median_mm": _r(s[j]["median_mm"]), "p95_mm": _r(s[j]["p95_mm"]),

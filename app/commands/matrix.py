@@ -27,7 +27,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.matrix import Cell, parse_varieties
+    from app.matrix import Cell, parse_varieties, table
     from app.matrix import run as run_matrix
     from app.studio.program import clip_names
 
@@ -49,8 +49,6 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
-    from app.matrix import table
-
     print(table(result["takes"], "kickcap engine"))
     print()
     if "peer" in result:

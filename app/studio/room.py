@@ -179,10 +179,9 @@ def decorated_walls(room: Room, walls: Surface, rng: np.random.Generator) -> lis
 
 def furniture(room: Room, rng: np.random.Generator) -> list[Surface]:
     """Boxes standing against the walls, each a surface with a mottled colour of its own."""
-    out = []
-    for (a, d, wall_len, nrm), _ in zip(
-            (_walls(room)[int(i)] for i in rng.integers(4, size=room.furniture)),
-            range(room.furniture), strict=True):
+    out, walls = [], _walls(room)
+    for i in rng.integers(4, size=room.furniture):
+        a, d, wall_len, nrm = walls[int(i)]
         w, depth, h = rng.uniform(0.5, 1.8), rng.uniform(0.35, 0.7), rng.uniform(0.45, 2.0)
         u = rng.uniform(w / 2 + 0.1, wall_len - w / 2 - 0.1)
         centre = a + d * u + nrm[:2] * (depth / 2 + 0.02)

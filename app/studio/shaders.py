@@ -178,6 +178,8 @@ def multi_light(n: int) -> dict[str, tuple[str, str]]:
     decl = "".join(
         f"uniform sampler2DShadow u_shadow{i};\nuniform vec3 u_to_light{i};\n"
         f"uniform float u_diffuse{i};\nuniform float u_floor_lit{i};\n" for i in extra)
+    # pcf and tap are lit_fraction and lit_point for any map; the one-light sources
+    # keep their own copies unchanged, so the studio's own look renders bit for bit.
     common = SHADING + decl + """
 float pcf(sampler2DShadow m, vec4 lp) {
     vec3 c = lp.xyz / lp.w * 0.5 + 0.5;
