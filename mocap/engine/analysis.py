@@ -30,6 +30,7 @@ from mocap.fusion import hull
 from mocap.model.body import Body
 from mocap.model.rig import Rig
 from mocap.views.analyzer import ViewAnalyzer, ViewRecord
+from mocap.views.floor import FloorTest
 from mocap.views.silhouette import Background, SilhouetteParams
 
 TOP_COST = 0.6  # the top view's analysis against a side view's (measured: 1.7 vs 2.7 ms)
@@ -68,8 +69,10 @@ class ViewAnalysis:
 
     def __init__(self, rig: Rig, body: Body, backgrounds: dict[str, np.ndarray],
                  processes: int = 1, threads: int = 1,
-                 silhouette_params: SilhouetteParams | None = None) -> None:
+                 silhouette_params: SilhouetteParams | None = None,
+                 floor_test: bool = False) -> None:
         self.rig, self.body = rig, body
+        self.floor = FloorTest(rig, backgrounds) if floor_test else None
         tops = rig.by_role("top")
         # the analysis process's cameras are analysed there only
         self._theirs = (child_share(rig.by_role("side"), tops[0] if tops else None)
@@ -134,14 +137,15 @@ class ViewAnalysis:
         if self._theirs and self.worker is None:
             self.worker = ViewWorker(self.rig, self.body, self._theirs, self._plates,
                                      self._silhouette_params)
+        verdicts = self.floor(frames) if self.floor is not None else {}
         if self.worker is not None:
-            self.worker.submit(frames, hints, grid)
+            self.worker.submit(frames, hints, grid, verdicts)
         todo = [(c.name, frames.get(c.name)) for c in self.rig
                 if c.name in self.analyzers and frames.get(c.name) is not None]
 
         def one(item):
             name, img = item
-            return name, self.analyzers[name].analyze(img, hints.get(name))
+            return name, self.analyzers[name].analyze(img, hints.get(name), verdicts.get(name))
 
         out = dict(map(one, todo)) if self._pool is None else dict(self._pool.map(one, todo))
         if self.worker is None:
@@ -170,7 +174,7 @@ class ViewAnalysis:
             self.worker.close()
             self.worker = None
         self.segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params,
-                                       self.hull_miss_share)
+                                       self.hull_miss_share, self.floor is not None)
         for cam in self.rig:
             if cam.name not in self.analyzers:
                 self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)

@@ -116,7 +116,8 @@ class Engine:
         tops = rig.by_role("top")
         self.top = tops[0] if tops else None
         self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,
-                                  self.params.threads, silhouette_params)
+                                  self.params.threads, silhouette_params,
+                                  self.params.floor_test)
         self.views.hull_miss_share = self.params.hull_miss_share
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = selection.horizontal(arc)  # the initial pose faces the arc

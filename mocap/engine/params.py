@@ -58,6 +58,10 @@ class EngineParams:
     (hull votes alone 101; the head without slack 51, but it moved the own look's punch
     hands p95 98 -> 294 mm: a lean puts the head off the trunk's axis), the own look
     within 3 mm of before on every figure.
+        floor_test: ask the other views whether a pixel darker than its background
+            is a shadow on the floor or the person (:mod:`mocap.views.floor`), and set
+            the colour threshold from each image's noise; False: each view alone,
+            the fixed thresholds of :class:`~mocap.views.silhouette.SilhouetteParams`.
         flat_below: trunk flatness under which the hull's shoulder line does not
             update the facing (fully trusted from ``flat_below + 0.3``).
         head_radius: metres from the hull trunk's axis end (a trunk and a head above
@@ -111,6 +115,7 @@ class EngineParams:
     trunk: str = "hull"
     trunk_radius: float = 1.35
     hull_miss_share: float = 0.15
+    floor_test: bool = True
     trunk_from_head: float = 0.2
     trunk_slack: float = 0.05
     flat_below: float = 1.1

@@ -28,6 +28,7 @@ from mocap.fusion.legs import finish_legs
 from mocap.model.body import Body
 from mocap.model.rig import Rig
 from mocap.views.analyzer import ViewAnalyzer, ViewRecord
+from mocap.views.floor import FloorTest
 from mocap.views.silhouette import Background, SilhouetteParams
 
 
@@ -73,12 +74,12 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
                 conn.send(finish_legs(rig, body, {n: masks[index[n]] for n in job["found"]},
                                       job))
                 continue
-            present, hints, grid = msg
+            present, hints, grid, verdicts = msg
             out, own = {}, {}
             for i, a in enumerate(analyzers):
                 if not present[i]:
                     continue
-                rec = a.analyze(images[i], hints.get(a.camera))
+                rec = a.analyze(images[i], hints.get(a.camera), verdicts.get(a.camera))
                 if rec.found:
                     own[a.camera] = rec.mask
                 if rec.mask is not None:
@@ -100,12 +101,13 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
 
 
 def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
-                   miss_share) -> None:
+                   miss_share, floor_test) -> None:
     cv2.setNumThreads(1)  # as in _child
     rig = Rig.from_dict(rig_dict)
     shm_in, shm_out, images, masks = _attach(in_name, out_name, layout)
     analyzers = [ViewAnalyzer(c.name, c.role, Background.from_plate(plate), params)
                  for c, plate in zip(rig, plates, strict=True)]
+    floor = FloorTest(rig, dict(zip(rig.names, plates, strict=True))) if floor_test else None
     last_found: list[str] = []  # the cameras that saw the person, last frame set
     conn.send("ready")
     try:
@@ -124,10 +126,12 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
                                                   miss_share=miss_share)))
                 continue
             out = {}
+            verdicts = floor({c.name: images[i] if msg[1][i] else None
+                              for i, c in enumerate(rig)}) if floor is not None else {}
             for i, a in enumerate(analyzers):
                 if not msg[1][i]:
                     continue
-                rec = a.segment(images[i])
+                rec = a.segment(images[i], verdicts.get(a.camera))
                 if rec.mask is not None:  # travels through shared memory
                     masks[i][...], rec.mask = rec.mask, True
                 if rec.core is not None:
@@ -194,12 +198,13 @@ class SegmentWorker(_ChildWork):
     """
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
-                 params: SilhouetteParams | None = None, miss_share: float = 0.0) -> None:
+                 params: SilhouetteParams | None = None, miss_share: float = 0.0,
+                 floor_test: bool = False) -> None:
         self.names = rig.names
         self._open(rig, rig.names)
         self._conn, self._proc = _spawn(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
-            self._in.name, self._out.name, self.layout, miss_share))
+            self._in.name, self._out.name, self.layout, miss_share, floor_test))
         self._pending: list[str] = []  # the answers asked for, in order
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
@@ -302,11 +307,12 @@ class ViewWorker(_ChildWork):
         self._legs_pending = False
 
     def submit(self, frames: Mapping[str, np.ndarray | None], hints: Mapping[str, dict],
-               grid: tuple | None = None) -> None:
+               grid: tuple | None = None, verdicts: Mapping | None = None) -> None:
         """Hand over one frame set; the images are copied, the caller may reuse them.
 
         ``grid``: :func:`mocap.fusion.hull.trunk_grid`'s arguments, to sample these views'
-        silhouettes on it too (:meth:`collect` then returns them).
+        silhouettes on it too (:meth:`collect` then returns them); ``verdicts``: the
+        :class:`~mocap.views.floor.FloorTest` verdicts of the frame set (all views').
         """
         if self._legs_pending:  # a frame abandoned half way: drop its answer
             self.collect_legs()
@@ -318,7 +324,9 @@ class ViewWorker(_ChildWork):
             present.append(img is not None)
             if img is not None:
                 self._images[i][...] = img
-        self._conn.send((present, {n: hints[n] for n, _ in self.cameras if n in hints}, grid))
+        verdicts = verdicts or {}
+        self._conn.send((present, {n: hints[n] for n, _ in self.cameras if n in hints}, grid,
+                         {n: verdicts[n] for n, _ in self.cameras if n in verdicts}))
         self._pending = present
 
     def collect(self) -> tuple[dict[str, ViewRecord], tuple | None]:

@@ -24,6 +24,7 @@ from mocap.views.contour import (
     lv,
     trace_contour,
 )
+from mocap.views.floor import Verdict
 from mocap.views.silhouette import Background, SilhouetteParams, SilhouetteTracker
 from mocap.views.top import OPEN_ITERATIONS, principal_axis, remove_arms
 
@@ -165,20 +166,23 @@ class ViewAnalyzer:
         self.skin = SkinParams()
         self.previous: dict[str, float] = {}  # feature -> contour position in [0, 1)
 
-    def analyze(self, image: np.ndarray, hints: dict[str, np.ndarray] | None = None) -> ViewRecord:
+    def analyze(self, image: np.ndarray, hints: dict[str, np.ndarray] | None = None,
+                verdict: Verdict | None = None) -> ViewRecord:
         """The whole analysis of one image: :meth:`label` of :meth:`segment`."""
-        return self.label(self.segment(image), hints)
+        return self.label(self.segment(image, verdict), hints)
 
-    def segment(self, image: np.ndarray) -> ViewRecord:
+    def segment(self, image: np.ndarray, verdict: Verdict | None = None) -> ViewRecord:
         """The half of the analysis that needs no hints (so it can run ahead of the
         fusion): silhouette, contour, its maxima, the top view's arm-free region and
         axis, the skin blobs. A record without features yet; :meth:`label` finishes it.
+        ``verdict``: the other views' word on the darker pixels
+        (:class:`~mocap.views.floor.FloorTest`), or None for the single-image test.
         """
         if self.silhouettes is None:
             raise RuntimeError(f"ViewAnalyzer '{self.camera}': built without a background, "
                                "it can only label records segmented elsewhere")
         t0 = time.perf_counter()
-        mask = self.silhouettes(image)
+        mask = self.silhouettes(image, verdict)
         rec = ViewRecord(camera=self.camera, role=self.role, mask=mask)
         t1 = time.perf_counter()
         box = self.silhouettes.box

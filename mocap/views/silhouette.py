@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from mocap.views.floor import PERSON, SHADOW, STEP, Verdict
+
 
 @dataclass(frozen=True)
 class SilhouetteParams:
@@ -32,6 +34,17 @@ class SilhouetteParams:
         open_px, close_px: sizes of the clean-up opening and closing kernels.
         step: examine every ``step``-th pixel in x and y (2: four times faster), the
             mask brought back to full resolution by interpolating its boundary.
+        chroma_k, chroma_min, dark_chroma, margin: with the other views' word
+            (a :class:`~mocap.views.floor.Verdict`): the colour distortion threshold
+            is ``chroma_k`` times the image's typical colour noise, at least
+            ``chroma_min``; a pixel darker than its background by more than ``margin``
+            (or three times the image's brightness spread) with a distortion below
+            ``dark_chroma`` is a shadow or the person as the other views say.
+        shadow_veto: with a verdict, a pixel darker than ``dark`` whose floor point
+            two other views see darkened too (and none empty) is a shadow. Off: on
+            studio varieties 20-39 it removed more of the person (dark trousers, whose
+            floor points at the feet the others see hidden or in the person's shadow:
+            mean share of each view's person found 0.958 -> 0.948) than of shadows.
     """
 
     chroma: float = 18.0
@@ -41,6 +54,11 @@ class SilhouetteParams:
     open_px: int = 3
     close_px: int = 7
     step: int = 1
+    chroma_k: float = 3.0
+    chroma_min: float = 6.0
+    dark_chroma: float = 14.0
+    margin: float = 0.06
+    shadow_veto: bool = False
 
 
 @dataclass(frozen=True)
@@ -210,6 +228,55 @@ def _test(image, back, inv_norm2, params, s: Scratch, key: str) -> np.ndarray:
     return fg
 
 
+def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict: Verdict,
+           scratch: Scratch | None = None, roi: tuple[int, int, int, int] | None = None
+           ) -> np.ndarray:
+    """The foreground test with the other views' word on darker pixels.
+
+    A pixel is the person's when it is brighter than its background beyond
+    ``params.bright`` (after the frame's gain), or of another colour (its distortion
+    above the noise-set threshold) without being darker; a darker pixel is the
+    person's when its distortion exceeds ``params.dark_chroma`` too, when the other
+    views see the floor behind it empty (``PERSON``), or when it is darker than any
+    shadow (``params.dark``) and they do not see its floor darkened too (``SHADOW``).
+
+    Args:
+        verdict: this view's :class:`~mocap.views.floor.Verdict` for this frame.
+        roi: ``(x0, y0, x1, y1)`` box to test (default: the whole image).
+    Returns:
+        (y1 - y0, x1 - x0) uint8 mask of the box, 0 or 255.
+    """
+    s = scratch or Scratch()
+    x0, y0, x1, y1 = roi if roi is not None else (0, 0, image.shape[1], image.shape[0])
+    h, w = y1 - y0, x1 - x0
+    box = np.s_[y0:y1, x0:x1]
+    img, prod = s.get("jimg", (h, w, 3), np.float32), s.get("jprod", (h, w, 3), np.float32)
+    dot, ii = s.get("jdot", (h, w), np.float32), s.get("jii", (h, w), np.float32)
+    alpha, chroma2 = s.get("jalpha", (h, w), np.float32), s.get("jchroma2", (h, w), np.float32)
+    img[...] = image[box]
+    cv2.add(img, (1.0, 1.0, 1.0, 0.0), dst=img)
+    cv2.transform(cv2.multiply(img, bg.image[box], dst=prod), _ONES, dst=dot)
+    cv2.transform(cv2.multiply(img, img, dst=prod), _ONES, dst=ii)
+    cv2.multiply(dot, bg.inv_norm2[box], dst=alpha)
+    cv2.subtract(ii, cv2.multiply(dot, alpha, dst=chroma2), dst=chroma2)
+    gain = verdict.gain
+    thr2 = max(params.chroma_min**2, params.chroma_k**2 * verdict.noise)
+    darker = alpha < gain * (1.0 - max(params.margin, 3.0 * verdict.spread))
+    other = chroma2 > thr2
+    fg = (other & ~darker) | (chroma2 > max(thr2, params.dark_chroma**2)) | (
+        alpha > params.bright * gain)
+    by0, bx0 = y0 // STEP, x0 // STEP
+    by1, bx1 = -(-y1 // STEP), -(-x1 // STEP)
+    blocks = np.repeat(np.repeat(verdict.blocks[by0:by1, bx0:bx1], STEP, 0), STEP, 1)
+    blocks = blocks[y0 - by0 * STEP : y0 - by0 * STEP + h, x0 - bx0 * STEP : x0 - bx0 * STEP + w]
+    darker &= ~fg
+    dark = alpha < params.dark * gain
+    if params.shadow_veto:
+        dark &= blocks != SHADOW
+    fg |= darker & ((blocks == PERSON) | dark)
+    return fg.view(np.uint8) * np.uint8(255)
+
+
 def silhouette(
     image: np.ndarray,
     bg: Background,
@@ -217,6 +284,7 @@ def silhouette(
     roi: tuple[int, int, int, int] | None = None,
     scratch: Scratch | None = None,
     boxes: ColourBoxes | None = None,
+    verdict: Verdict | None = None,
 ) -> np.ndarray:
     """The person region: foreground test, clean-up, largest connected component.
 
@@ -227,6 +295,9 @@ def silhouette(
         scratch: work arrays to reuse (see :func:`foreground`).
         boxes: the background's :class:`ColourBoxes` for ``params`` (faster, the same
             mask; used when ``params.step`` is 1).
+        verdict: the other views' word on this image's darker pixels
+            (:class:`~mocap.views.floor.FloorTest`): the test is then :func:`judged`
+            (``params.step`` 1 only).
     Returns:
         (H, W) uint8 mask, 255 inside the person; all zero when no region is large
         enough to be a person.
@@ -243,7 +314,9 @@ def silhouette(
     h, w = image.shape[:2]
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
     k = params.step
-    if k == 1:
+    if verdict is not None:
+        fg = judged(image, bg, params, verdict, scratch, (x0, y0, x1, y1))
+    elif k == 1:
         fg = foreground(image, bg, params, scratch, (x0, y0, x1, y1), boxes)
     else:
         sub_bg = Background(bg.image[y0:y1:k, x0:x1:k], bg.inv_norm2[y0:y1:k, x0:x1:k])
@@ -296,13 +369,15 @@ class SilhouetteTracker:
         self._scratch = Scratch()
         self._boxes = ColourBoxes.of(bg, self.params)
 
-    def __call__(self, image: np.ndarray) -> np.ndarray:
+    def __call__(self, image: np.ndarray, verdict: Verdict | None = None) -> np.ndarray:
+        """The silhouette of ``image`` (``verdict``: see :func:`silhouette`)."""
         mask = None
         roi = self.roi
         for _ in range(2):  # the box, then the box moved out where the region touched it
             if roi is None:
                 break
-            mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes)
+            mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes,
+                              verdict)
             box = bounding_box(mask, roi)
             if box is not None and not _touches(box, roi, image.shape):
                 break
@@ -311,7 +386,7 @@ class SilhouetteTracker:
                                                    2 * self.min_margin, image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params, scratch=self._scratch,
-                              boxes=self._boxes)
+                              boxes=self._boxes, verdict=verdict)
             box = bounding_box(mask)
         last, self.box = self.box, box
         if box is not None and last is not None:  # where each edge is going

@@ -1,0 +1,173 @@
+"""Shadow or person? The other views' word on a pixel darker than the background.
+
+A pixel darker than its background with the background's colour is either a shadow
+(the scene's own surface, less lit) or the person in clothes of nearly the
+background's colour (dark jeans on a dark floor, a grey shirt before a grey wall). One
+image cannot tell them apart; the other views can. Most shadows fall on the floor
+(``z = 0``, a convention of the rig): if the pixel is a shadow, the floor point its
+ray meets is darkened, and every other view that sees that floor point sees it
+darkened too. If the pixel is the person, standing above the floor, its ray meets the
+floor well behind them, and the views that see that floor point see the empty floor
+there: a *contradiction*, and the pixel is the person's.
+
+:class:`FloorTest` holds, per ordered pair of cameras, where the floor point behind
+each block of ``STEP`` x ``STEP`` pixels of one view lands in the other (a remap
+table, computed once from the rig), and the plates shrunk to that block grid. Per
+frame set it shrinks each image, marks each view's blocks that differ from the
+background (darker beyond the noise, of another colour, or brighter), and counts for
+each block of each view the other views that see its floor point as empty
+(contradictions) and as differing (support). The result per view,
+:class:`Verdict`, also carries the frame's gain (the median brightness ratio: a
+camera's automatic gain or a dimmed light shifts the whole image) and the image's
+colour-noise level, from which :func:`mocap.views.silhouette.foreground` sets its
+thresholds. Rays that meet the floor far outside the rig, or not at all (walls,
+ceiling), get no verdict: there the single-image rule stands.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from mocap.model.rig import Camera, Rig
+
+STEP = 4
+"""Block size, pixels: the cross-view test works on a grid of STEP x STEP blocks."""
+
+UNKNOWN, SHADOW, PERSON = 0, 1, 2
+"""Block verdicts: no floor behind the block (or no view to ask); a floor patch that
+at least two other views see differing too and none sees empty; a floor patch that some
+other view sees empty."""
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The other views' word on one view's darker pixels, for one frame.
+
+    Attributes:
+        blocks: (ceil(H / STEP), ceil(W / STEP)) uint8, UNKNOWN / SHADOW / PERSON.
+        gain: the image's median brightness ratio to its background.
+        noise: the image's median squared colour distortion (grey levels squared):
+            what the background's own pixels show of sensor noise and compression.
+        spread: robust spread of the brightness ratio over the image.
+    """
+
+    blocks: np.ndarray
+    gain: float
+    noise: float
+    spread: float
+
+
+def _grid(cam: Camera) -> np.ndarray:
+    """(h, w, 2) pixel centres of the camera's blocks."""
+    w, h = cam.size
+    gx, gy = np.meshgrid(np.arange(0, w, STEP) + (STEP - 1) / 2,
+                         np.arange(0, h, STEP) + (STEP - 1) / 2)
+    return np.stack([gx, gy], axis=-1)
+
+
+def _small(image: np.ndarray) -> np.ndarray:
+    """The image shrunk to its block grid (block means), float32 (+1 as the plates)."""
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (-(-w // STEP), -(-h // STEP)), interpolation=cv2.INTER_AREA)
+    return small.astype(np.float32) + 1.0
+
+
+def _ratio(image: np.ndarray, plate: np.ndarray, inv_norm2: np.ndarray):
+    """Brightness ratio and squared colour distortion of ``image`` against ``plate``
+    (float32, the same shape), the test of :mod:`mocap.views.silhouette`."""
+    dot = (image * plate).sum(axis=2)
+    alpha = dot * inv_norm2
+    return alpha, (image * image).sum(axis=2) - dot * alpha
+
+
+class FloorTest:
+    """The cross-view shadow test of a rig (see the module's docstring).
+
+    Args:
+        rig: the cameras; the floor is their world's ``z = 0``.
+        plates: {camera: (H, W, 3) uint8 BGR} the empty scene.
+        margin: the least darkening (a share of the brightness) a block must show to
+            differ; the image's own brightness spread raises it.
+        chroma_k: a block differs in colour beyond ``chroma_k`` times the image's
+            typical colour noise.
+        reach: floor points farther than this (metres) from the rig's centre get no
+            verdict (default: the farthest camera's distance).
+    """
+
+    STEEP = float(np.sin(np.radians(60.0)))
+    """Rays steeper than 60 degrees below the horizon (a top camera's) meet the floor
+    beneath the person, which the others see hidden or in the person's shadow: no
+    verdict there."""
+
+    def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray], margin: float = 0.03,
+                 chroma_k: float = 3.0, reach: float | None = None) -> None:
+        self.rig, self.margin, self.chroma_k = rig, margin, chroma_k
+        self.reach = reach if reach is not None else max(
+            float(np.linalg.norm(c.center[:2])) for c in rig)
+        self._plates, self._inv, self._sub = {}, {}, {}
+        for cam in rig:
+            plate = np.asarray(plates[cam.name])
+            p = _small(plate)
+            self._plates[cam.name], self._inv[cam.name] = p, 1.0 / (p * p).sum(axis=2)
+            # every 7th pixel at full resolution, for the noise (block means hide it)
+            q = plate[3::7, 3::7].astype(np.float32) + 1.0
+            self._sub[cam.name] = (q, 1.0 / (q * q).sum(axis=2))
+        self._maps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+        self._floor: dict[str, np.ndarray] = {}
+        for cam in rig:
+            grid = _grid(cam)
+            d = cam._directions(grid.reshape(-1, 2))
+            down = (d[:, 2] < -1e-6) & (d[:, 2] > -self.STEEP)
+            lam = np.where(down, -cam.center[2] / np.where(down, d[:, 2], -1.0), np.nan)
+            points = cam.center[None] + lam[:, None] * d
+            self._floor[cam.name] = (np.isfinite(lam) & (np.linalg.norm(points[:, :2], axis=1)
+                                                         <= self.reach)).reshape(grid.shape[:2])
+            self._maps[cam.name] = {}
+            for other in rig:
+                if other.name == cam.name:
+                    continue
+                q = (other.project(points) - (STEP - 1) / 2) / STEP  # into its block grid
+                q = np.where(np.isfinite(q), q, -1.0).astype(np.float32)
+                mx, my = (q[:, k].reshape(grid.shape[:2]).copy() for k in (0, 1))
+                self._maps[cam.name][other.name] = (mx, my)
+
+    def __call__(self, images: Mapping[str, np.ndarray | None]) -> dict[str, Verdict]:
+        """{camera: Verdict} for the cameras with an image in ``images``."""
+        differs, stats = {}, {}
+        for name, image in images.items():
+            if image is None:
+                continue
+            small = _small(image)
+            alpha, chroma2 = _ratio(small, self._plates[name], self._inv[name])
+            a_sub, c_sub = _ratio(image[3::7, 3::7].astype(np.float32) + 1.0, *self._sub[name])
+            gain = float(np.median(a_sub))
+            spread = 1.4826 * float(np.median(np.abs(a_sub - gain)))
+            noise = float(np.median(c_sub))
+            stats[name] = (gain, spread, noise)
+            # (a block averages its pixels' noise, but not compression's blocky errors:
+            # the thresholds of single pixels, the darkening's least margin halved)
+            darker = alpha < gain * (1.0 - max(self.margin, 3.0 * spread))
+            other = chroma2 > self.chroma_k**2 * noise
+            d = (darker | other | (alpha > gain * 1.25)).astype(np.uint8) * 255
+            differs[name] = cv2.dilate(d, np.ones((5, 5), np.uint8))  # a shadow's soft edge
+        out = {}
+        for name, (gain, spread, noise) in stats.items():
+            floor = self._floor[name]
+            contra = np.zeros(floor.shape, np.uint8)
+            support = np.zeros(floor.shape, np.uint8)
+            for other, (mx, my) in self._maps[name].items():
+                if other not in differs:
+                    continue
+                seen = cv2.remap(differs[other], mx, my, cv2.INTER_NEAREST,
+                                 borderMode=cv2.BORDER_CONSTANT, borderValue=128)
+                contra += seen == 0
+                support += seen == 255
+            blocks = np.full(floor.shape, UNKNOWN, np.uint8)
+            blocks[floor & (support >= 2)] = SHADOW
+            blocks[floor & (contra >= 1)] = PERSON
+            out[name] = Verdict(blocks, gain, noise, spread)
+        return out
