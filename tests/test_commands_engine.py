@@ -79,7 +79,7 @@ def test_bench_json_has_the_promised_fields(take, capsys):
 def test_distributed_analysis_over_zeromq_matches_the_engine(take):
     from app.live.distributed import FusionServer, run_worker
     from app.take import Take
-    from mocap.engine import Engine
+    from mocap.engine import Engine, EngineParams
 
     t = Take.open(take)
     frames = list(t.frames())[:10]
@@ -98,7 +98,8 @@ def test_distributed_analysis_over_zeromq_matches_the_engine(take):
         for w in workers:
             w.join(timeout=20)
         server.close()
-    engine = Engine(t.rig, t.body, t.backgrounds)
+    # each worker judges its view alone, as an engine without the cross-view test
+    engine = Engine(t.rig, t.body, t.backgrounds, EngineParams(floor_test=False))
     want = [engine.process(f) for f in frames]
     assert len(got) == len(want) == 10
     for a, b in zip(got, want, strict=True):

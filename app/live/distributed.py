@@ -11,6 +11,10 @@ hints. Sockets::
 
 A frame is fused when every expected camera has sent its record for it, or when a
 newer frame has arrived from the rest (a camera that lags or died is fused without).
+
+Each worker judges its silhouettes alone: the cross-view shadow test
+(:mod:`mocap.views.floor`) needs every view's image in one place, so the cluster gives
+the poses of an engine with ``EngineParams(floor_test=False)``.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from mocap.engine import Engine
+from mocap.engine import Engine, EngineParams
 from mocap.model import Body, Pose, Rig
 from mocap.views import Background, ViewAnalyzer, record_from_wire, record_to_wire, view_hints
 
@@ -103,7 +107,7 @@ class FusionServer:
         self.rig = rig
         # the fusion side needs no backgrounds: it never sees images
         blank = {c.name: np.zeros((c.size[1], c.size[0], 3), np.uint8) for c in rig}
-        self.engine = Engine(rig, body, blank)
+        self.engine = Engine(rig, body, blank, EngineParams(floor_test=False))
         ctx = zmq.Context.instance()
         self.pull = ctx.socket(zmq.PULL)
         self.pull.bind(records_addr)

@@ -66,6 +66,8 @@ class Diagnostics:
         ik: (4, 3) float64 elbows and knees by analytic IK (the baseline), world metres.
         views: landmark -> the cameras whose observations were used for it.
         timings: stage -> seconds.
+        swapped: the pairs (``"hands"``, ``"feet"``) whose labels were swapped back
+            this frame (their labels had contradicted the body for a while).
     """
 
     records: dict[str, ViewRecord] = field(default_factory=dict)
@@ -75,6 +77,7 @@ class Diagnostics:
     hand_mode: dict[str, str] = field(default_factory=dict)
     not_visible: list[str] = field(default_factory=list)
     lost: bool = False
+    swapped: list[str] = field(default_factory=list)
     ik: np.ndarray = field(default_factory=lambda: np.full((4, 3), np.nan))
     views: dict[str, list[str]] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
@@ -124,6 +127,7 @@ class Engine:
         self.previous: np.ndarray | None = None  # (14, 3)
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
+        self._contradicted: dict[str, dict[str, int]] = {}  # pair -> frames running
         self.missed = 0
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
@@ -135,6 +139,7 @@ class Engine:
         self.previous = None
         self.velocity = np.zeros((len(JOINTS), 3))
         self.missed = 0
+        self._contradicted = {}
         self.views.reset()
 
     def close(self) -> None:
@@ -264,6 +269,35 @@ class Engine:
         self.frame += 1
         self.diagnostics = diag
         return pose
+
+    def _check_identity(self, pos, conf, diag, pair: str, names, roots, reach, left,
+                        also=()) -> None:
+        """Swap a pair's labels back (in ``pos``, ``conf`` and the views; ``also``: a
+        pair that goes with them, the knees with the feet) once they
+        have contradicted the body (:func:`mocap.fusion.hands.labels_contradicted`)
+        for ``identity_frames`` frames running: out of reach at once, across the
+        midline for twice as long. The swapped pose becomes the next frame's prior."""
+        prm = self.params
+        if prm.identity_frames <= 0:
+            return
+        idx = [JI[n] for n in names]
+        how = hands_mod.labels_contradicted(pos[idx], roots, left, reach, prm.identity_margin)
+        count = self._contradicted.get(pair, {})
+        count = {k: count.get(k, 0) + 1 for k in ("reach", "sides") if k == how}
+        self._contradicted[pair] = count
+        if count.get("reach", 0) >= prm.identity_frames or \
+                count.get("sides", 0) >= 2 * prm.identity_frames:
+            both = idx + [JI[n] for n in also]
+            swap = idx[::-1] + [JI[n] for n in also[::-1]]
+            pos[both], conf[both] = pos[swap], conf[swap]
+            views = [diag.views.get(n) for n in names]
+            for n, v in zip(names, views[::-1], strict=True):
+                if v is None:
+                    diag.views.pop(n, None)
+                else:
+                    diag.views[n] = v
+            diag.swapped.append(pair)
+            self._contradicted[pair] = {}
 
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
@@ -398,6 +432,9 @@ class Engine:
             (facing_px, limit), prm)
         hands = [put(hand, r, consensus.pair_confidence(r))
                  for hand, r in zip(HANDS, found_hands, strict=True)]
+        left = selection.left_of(facing)
+        self._check_identity(pos, conf, diag, "hands", HANDS, shoulders,
+                             hands_mod.arm_reach(body)[0], left)
         for hand, r in zip(HANDS, hands, strict=True):
             # the paper's hand rule decides which pair should see the hand ...
             tip = top_rec.features.get(hand) if top_rec is not None else None
@@ -427,6 +464,8 @@ class Engine:
             joint, root, tip = LIMB_CHAINS[k][:3]
             pos[JI[joint]], diag.ik[k] = got[0], got[2]
             conf[JI[joint]] = got[1] * min(conf[JI[root]], conf[JI[tip]]) ** 0.5
+        self._check_identity(pos, conf, diag, "feet", FEET, pos[[JI["l_hip"], JI["r_hip"]]],
+                             1.1 * (body.thigh + body.shank), left, ("l_knee", "r_knee"))
         diag.timings["limbs"] = time.perf_counter() - t0 + t_legs
         if self.missed >= prm.lost_after:
             diag.lost = True

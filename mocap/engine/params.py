@@ -82,6 +82,11 @@ class EngineParams:
             where each just was (:func:`mocap.fusion.hands.crossed`). Measured on the demo's
             program: left hand p95 346 mm -> 89 (0.3-0.6) or 68 (0.1); the seven studio
             takes unchanged from 0.3 up.
+        identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
+            back when they have contradicted the body for ``identity_frames`` frames
+            running (each out of its own root's reach and within the other's), or
+            twice as many with each across the midline by ``identity_margin`` m
+            (:func:`mocap.fusion.hands.labels_contradicted`); 0: never.
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
@@ -127,6 +132,8 @@ class EngineParams:
     head_radius: float = 0.3
     hands_side_slope: float = 0.5
     hands_crossed: float = 0.3
+    identity_frames: int = 4
+    identity_margin: float = 0.15
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 

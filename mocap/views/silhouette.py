@@ -37,7 +37,7 @@ class SilhouetteParams:
         chroma_k, chroma_min, dark_chroma, margin: with the other views' word
             (a :class:`~mocap.views.floor.Verdict`): the colour distortion threshold
             is ``chroma_k`` times the image's typical colour noise, at least
-            ``chroma_min``; a pixel darker than its background by more than ``margin``
+            ``chroma_min`` and at most ``chroma``; a pixel darker than its background by more than ``margin``
             (or three times the image's brightness spread) with a distortion below
             ``dark_chroma`` is a shadow or the person as the other views say.
         shadow_veto: with a verdict, a pixel darker than ``dark`` whose floor point
@@ -260,7 +260,7 @@ def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict:
     cv2.multiply(dot, bg.inv_norm2[box], dst=alpha)
     cv2.subtract(ii, cv2.multiply(dot, alpha, dst=chroma2), dst=chroma2)
     gain = verdict.gain
-    thr2 = max(params.chroma_min**2, params.chroma_k**2 * verdict.noise)
+    thr2 = min(max(params.chroma_min**2, params.chroma_k**2 * verdict.noise), params.chroma**2)
     darker = alpha < gain * (1.0 - max(params.margin, 3.0 * verdict.spread))
     other = chroma2 > thr2
     fg = (other & ~darker) | (chroma2 > max(thr2, params.dark_chroma**2)) | (

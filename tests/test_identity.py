@@ -1,0 +1,65 @@
+"""Left/right identity: a pair's labels that contradict the body are swapped back
+(mocap/fusion/hands.py labels_contradicted, the engine's counter over frames)."""
+
+from pathlib import Path
+
+import numpy as np
+
+from mocap.engine import Engine, EngineParams
+from mocap.fusion.hands import labels_contradicted
+from mocap.model import JOINTS, Body, Rig
+
+LEFT = np.array([0.0, 1.0, 0.0])  # facing +X: the body's left is +Y
+SHOULDERS = np.array([[0.0, 0.18, 1.45], [0.0, -0.18, 1.45]])
+
+
+def test_hands_each_beyond_its_own_shoulders_reach_are_contradicted():
+    # arms straight out to the sides, labels swapped: the "left" hand 0.9 m right
+    hands = np.array([[0.0, -0.9, 1.45], [0.0, 0.9, 1.45]])
+    assert labels_contradicted(hands, SHOULDERS, LEFT, 0.84, 0.15) == "reach"
+    assert labels_contradicted(hands[::-1], SHOULDERS, LEFT, 0.84, 0.15) is None
+
+
+def test_hands_across_the_midline_count_as_sides_and_a_short_crossing_does_not():
+    crossed = np.array([[0.35, -0.25, 1.2], [0.35, 0.25, 1.2]])  # arms crossed in front
+    assert labels_contradicted(crossed, SHOULDERS, LEFT, 0.84, 0.15) == "sides"
+    near_middle = np.array([[0.35, -0.05, 1.2], [0.35, 0.05, 1.2]])
+    assert labels_contradicted(near_middle, SHOULDERS, LEFT, 0.84, 0.15) is None
+    one_missing = np.array([[0.0, -0.9, 1.45], [np.nan] * 3])
+    assert labels_contradicted(one_missing, SHOULDERS, LEFT, 0.84, 0.15) is None
+
+
+def test_the_engine_swaps_a_contradicted_pair_back_after_the_frames_it_allows():
+    from mocap.engine.engine import Diagnostics
+
+    rig = Rig.load(Path(__file__).resolve().parent.parent / "configs" / "studio.yaml")
+    plates = {c.name: np.zeros((c.size[1], c.size[0], 3), np.uint8) for c in rig}
+    body = Body.default()
+    with Engine(rig, body, plates, EngineParams(identity_frames=3, floor_test=False)) as eng:
+        J = {n: i for i, n in enumerate(JOINTS)}
+        swaps = []
+        for frame in range(4):
+            pos = np.zeros((len(JOINTS), 3))
+            pos[J["l_hand"]], pos[J["r_hand"]] = [0.0, -0.9, 1.45], [0.0, 0.9, 1.45]
+            conf = np.ones(len(JOINTS))
+            conf[J["l_hand"]] = 0.5
+            diag = Diagnostics()
+            diag.views = {"l_hand": ["h0"], "r_hand": ["h1", "h2"]}
+            eng._check_identity(pos, conf, diag, "hands", ("l_hand", "r_hand"), SHOULDERS,
+                                0.84, LEFT)
+            swaps.append(diag.swapped)
+        assert swaps == [[], [], ["hands"], []]  # the third frame running, then anew
+    # what was swapped: positions, confidences and views went with the labels
+    eng2 = Engine(rig, body, plates, EngineParams(identity_frames=1, floor_test=False))
+    with eng2:
+        pos = np.zeros((len(JOINTS), 3))
+        pos[J["l_hand"]], pos[J["r_hand"]] = [0.0, -0.9, 1.45], [0.0, 0.9, 1.45]
+        conf = np.ones(len(JOINTS))
+        conf[J["l_hand"]] = 0.5
+        diag = Diagnostics()
+        diag.views = {"l_hand": ["h0"], "r_hand": ["h1", "h2"]}
+        eng2._check_identity(pos, conf, diag, "hands", ("l_hand", "r_hand"), SHOULDERS,
+                             0.84, LEFT)
+        assert np.allclose(pos[J["l_hand"]], [0.0, 0.9, 1.45])
+        assert conf[J["r_hand"]] == 0.5 and conf[J["l_hand"]] == 1.0
+        assert diag.views == {"l_hand": ["h1", "h2"], "r_hand": ["h0"]}
