@@ -281,7 +281,8 @@ class Engine:
         if prm.identity_frames <= 0:
             return
         idx = [JI[n] for n in names]
-        how = hands_mod.labels_contradicted(pos[idx], roots, left, reach, prm.identity_margin)
+        margin = prm.identity_margin_feet if pair == "feet" else prm.identity_margin
+        how = hands_mod.labels_contradicted(pos[idx], roots, left, reach, margin)
         count = self._contradicted.get(pair, {})
         count = {k: count.get(k, 0) + 1 for k in ("reach", "sides") if k == how}
         self._contradicted[pair] = count

@@ -86,7 +86,8 @@ class EngineParams:
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
             twice as many with each across the midline by ``identity_margin`` m
-            (:func:`mocap.fusion.hands.labels_contradicted`); 0: never.
+            (the feet: ``identity_margin_feet``, a walk's feet lie only 0.1 m either
+            side; :func:`mocap.fusion.hands.labels_contradicted`); 0 frames: never.
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
@@ -134,6 +135,7 @@ class EngineParams:
     hands_crossed: float = 0.3
     identity_frames: int = 4
     identity_margin: float = 0.15
+    identity_margin_feet: float = 0.05
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 

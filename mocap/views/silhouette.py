@@ -37,7 +37,12 @@ class SilhouetteParams:
         chroma_k, chroma_min, dark_chroma, margin: with the other views' word
             (a :class:`~mocap.views.floor.Verdict`): the colour distortion threshold
             is ``chroma_k`` times the image's typical colour noise, at least
-            ``chroma_min`` and at most ``chroma``; a pixel darker than its background by more than ``margin``
+            ``chroma_min`` and at most ``chroma`` (by default both 18: the
+            threshold stays fixed. Lower, it finds more of a person in clothes near
+            the background's colour, on varieties 20-39 the mean share of each view's
+            person 0.948 -> 0.960 at 6, but mp4 ringing at the person's edges joins
+            the silhouette: on the studio's own look kick's left hand p95 60 -> 133 mm
+            at 12, walk's feet p95 44-47 -> 52-55); a pixel darker than its background by more than ``margin``
             (or three times the image's brightness spread) with a distortion below
             ``dark_chroma`` is a shadow or the person as the other views say.
         shadow_veto: with a verdict, a pixel darker than ``dark`` whose floor point
@@ -55,7 +60,7 @@ class SilhouetteParams:
     close_px: int = 7
     step: int = 1
     chroma_k: float = 3.0
-    chroma_min: float = 6.0
+    chroma_min: float = 18.0
     dark_chroma: float = 14.0
     margin: float = 0.06
     shadow_veto: bool = False
