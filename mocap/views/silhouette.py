@@ -40,7 +40,7 @@ class SilhouetteParams:
             ``chroma_min`` and at most ``chroma`` (by default both 18: the
             threshold stays fixed. Lower, it finds more of a person in clothes near
             the background's colour, on varieties 20-39 the mean share of each view's
-            person 0.948 -> 0.960 at 6, but mp4 ringing at the person's edges joins
+            person 0.930 -> 0.960 at 6, but mp4 ringing at the person's edges joins
             the silhouette: on the studio's own look kick's left hand p95 60 -> 133 mm
             at 12, walk's feet p95 44-47 -> 52-55); a pixel darker than its background by more than ``margin``
             (or three times the image's brightness spread) with a distortion below
@@ -49,7 +49,8 @@ class SilhouetteParams:
             two other views see darkened too (and none empty) is a shadow. Off: on
             studio varieties 20-39 it removed more of the person (dark trousers, whose
             floor points at the feet the others see hidden or in the person's shadow:
-            mean share of each view's person found 0.958 -> 0.948) than of shadows.
+            mean share of each view's person found 0.958 -> 0.948, with
+            ``chroma_min`` 6) than of shadows.
     """
 
     chroma: float = 18.0
