@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mocap.model import Body, Rig
-from mocap.views.floor import PERSON, SHADOW, STEP, FloorTest
+from mocap.views.floor import PERSON, STEP, UNKNOWN, FloorTest
 from mocap.views.silhouette import Background, SilhouetteParams, silhouette
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -47,7 +47,7 @@ def _centre_block(cam, point):
     return int(v // STEP), int(u // STEP)
 
 
-def test_a_patch_darkened_in_every_view_is_a_shadow(rig):
+def test_a_patch_darkened_in_every_view_is_not_called_the_persons(rig):
     plates = _plates(rig)
     test = FloorTest(rig, plates)
     images = {}
@@ -59,7 +59,7 @@ def test_a_patch_darkened_in_every_view_is_a_shadow(rig):
     verdicts = test(images)
     side = rig.by_role("side")[0]
     r, c = _centre_block(side, (0.0, 0.0, 0.0))
-    assert verdicts[side.name].blocks[r, c] == SHADOW
+    assert verdicts[side.name].blocks[r, c] == UNKNOWN  # a shadow: no view sees it empty
     # the frame's gain and noise are the background's: nearly 1, a few grey levels^2
     assert abs(verdicts[side.name].gain - 1.0) < 0.02
     assert 0.0 < verdicts[side.name].noise < 30.0
@@ -88,61 +88,59 @@ def test_a_top_cameras_steep_rays_get_no_verdict(rig):
     assert verdicts[top.name].blocks[r, c] == 0  # UNKNOWN: the single-image rule
 
 
-def _render(scene, frame=20):
+def _render(scene, frame=20, variety=None):
     from app.studio import Studio
+    from app.studio.variety import draw
 
-    rig = Rig.load(ROOT / "configs" / "studio.yaml")
-    with Studio(rig, Body.default(), program="walk", seed=3, scene=scene) as st:
+    if variety is not None:
+        v = draw(variety)
+        rig, body, scene, program = v.rig, v.body, v.scene, "kick"
+    else:
+        rig, body, program = Rig.load(ROOT / "configs" / "studio.yaml"), Body.default(), "walk"
+    with Studio(rig, body, program=program, seed=3, scene=scene) as st:
         plates = st.backgrounds()
         images = st.render(frame)
         masks = st.masks()
     return rig, plates, images, masks
 
 
-def _judge(rig, plates, images, with_verdicts, **params):
+def _judge(rig, plates, images, with_verdicts):
     verdicts = FloorTest(rig, plates)(images) if with_verdicts else {}
     return {c.name: silhouette(images[c.name], Background.from_plate(plates[c.name]),
-                               SilhouetteParams(**params), verdict=verdicts.get(c.name)) > 0
+                               SilhouetteParams(), verdict=verdicts.get(c.name)) > 0
             for c in rig}
 
 
-def test_trousers_of_the_floors_colour_in_shade_are_kept():
-    # trousers of the floor's own grey at a third of its brightness: to one view a
-    # shadow (the floor's chromaticity, darker), to the others the person
-    rig, plates, images, masks = _render({"actor": {"trousers": "#2a2b2a"}})
+def test_grey_trousers_on_a_grey_floor_are_kept():
+    # studio variety 20 (one of those the cross-view test was chosen on): grey-mauve
+    # trousers on a grey-green floor, 7 side cameras; to one view the legs are the
+    # floor in shade, to the others the person
+    rig, plates, images, masks = _render(None, frame=27, variety=20)
     recall = {}
-    for flag in (False, True, "veto"):
-        sil = _judge(rig, plates, images, bool(flag), shadow_veto=flag == "veto")
+    for flag in (False, True):
+        sil = _judge(rig, plates, images, flag)
         got, total = 0, 0
         for cam in rig.by_role("side"):
-            truth = masks[cam.name] > 0
-            rows = np.nonzero(truth.any(axis=1))[0]
-            legs = truth.copy()
-            legs[: rows[0] + int(0.55 * (rows[-1] - rows[0]))] = False  # the lower part
-            legs = cv2.erode(legs.astype(np.uint8), np.ones((5, 5))) > 0
-            got += int((sil[cam.name] & legs).sum())
-            total += int(legs.sum())
+            truth = cv2.erode(masks[cam.name], np.ones((5, 5))) > 0
+            got += int((sil[cam.name] & truth).sum())
+            total += int(truth.sum())
         recall[flag] = got / total
-    assert recall[True] > 0.95, recall
-    assert recall[True] >= recall[False] - 0.02, recall
-    # the shadow veto (off by default) calls much of them shadow: their floor points
-    # lie at the feet, which the other views see hidden or in the person's shadow
-    assert recall["veto"] < recall[True] - 0.1, recall
+    assert recall[False] < 0.8, recall  # the failure class is there to begin with
+    assert recall[True] > recall[False] + 0.1, recall
 
 
-def test_the_shadow_veto_rules_out_a_shadow_darker_than_the_dark_bound():
+def test_the_shadow_of_a_dim_room_is_no_worse_for_the_other_views_word():
     # a dim room: the actor's shadow on the floor is darker than params.dark, which
-    # one view alone calls the person; with shadow_veto the views that see the floor
-    # point darkened too rule it out
+    # one view alone calls the person; the other views add nothing to it
     rig, plates, images, masks = _render({"light": {"ambient": 0.2, "diffuse": 0.9}})
     extra = {}
     for flag in (False, True):
-        sil = _judge(rig, plates, images, flag, shadow_veto=flag)
+        sil = _judge(rig, plates, images, flag)
         out, area = 0, 0
         for cam in rig.by_role("side"):
             near = cv2.dilate(masks[cam.name], np.ones((9, 9))) > 0
             out += int((sil[cam.name] & ~near).sum())
             area += int((masks[cam.name] > 0).sum())
         extra[flag] = out / area
-    assert extra[False] > 0.05, extra  # the failure class is there to begin with
-    assert extra[True] < 0.5 * extra[False], extra
+    assert extra[False] > 0.05, extra  # the shadow joins the silhouette (still weak)
+    assert extra[True] <= extra[False] * 1.05 + 0.01, extra

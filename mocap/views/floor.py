@@ -16,12 +16,17 @@ table, computed once from the rig), and the plates shrunk to that block grid. Pe
 frame set it shrinks each image, marks each view's blocks that differ from the
 background (darker beyond the noise, of another colour, or brighter), and counts for
 each block of each view the other views that see its floor point as empty
-(contradictions) and as differing (support). The result per view,
-:class:`Verdict`, also carries the frame's gain (the median brightness ratio: a
-camera's automatic gain or a dimmed light shifts the whole image) and the image's
-colour-noise level, from which :func:`mocap.views.silhouette.foreground` sets its
-thresholds. Rays that meet the floor far outside the rig, or not at all (walls,
-ceiling), get no verdict: there the single-image rule stands.
+(contradictions). The result per view, :class:`Verdict`, also carries the frame's gain
+(the median brightness ratio: a camera's automatic gain or a dimmed light shifts the
+whole image) and the spread of that ratio, from which
+:func:`mocap.views.silhouette.judged` sets what "darker" means. Rays that meet the floor
+far outside the rig, or not at all (walls, ceiling), and a top camera's steep rays get
+no verdict: there the single-image rule stands.
+
+The converse (a pixel darker than any shadow, whose floor point two other views see
+darkened too, is a shadow) was measured and is not used: a dark-trousered person's
+floor points at the feet are what the other views see hidden or in the person's own
+shadow, and it removed more of the person than of shadows.
 """
 
 from __future__ import annotations
@@ -37,10 +42,10 @@ from mocap.model.rig import Camera, Rig
 STEP = 4
 """Block size, pixels: the cross-view test works on a grid of STEP x STEP blocks."""
 
-UNKNOWN, SHADOW, PERSON = 0, 1, 2
-"""Block verdicts: no floor behind the block (or no view to ask); a floor patch that
-at least two other views see differing too and none sees empty; a floor patch that some
-other view sees empty."""
+UNKNOWN, PERSON = 0, 2
+"""Block verdicts: nothing said (no floor behind the block, no view to ask, or every
+view that sees its floor point sees it differ); a floor patch that some other view
+sees empty."""
 
 
 @dataclass(frozen=True)
@@ -48,17 +53,18 @@ class Verdict:
     """The other views' word on one view's darker pixels, for one frame.
 
     Attributes:
-        blocks: (ceil(H / STEP), ceil(W / STEP)) uint8, UNKNOWN / SHADOW / PERSON.
+        blocks: (ceil(H / STEP), ceil(W / STEP)) uint8, UNKNOWN / PERSON.
         gain: the image's median brightness ratio to its background.
-        noise: the image's median squared colour distortion (grey levels squared):
-            what the background's own pixels show of sensor noise and compression.
         spread: robust spread of the brightness ratio over the image.
+        noise: the image's median squared colour distortion (grey levels squared):
+            what the background's own pixels show of sensor noise and compression
+            (sets the blocks' colour test).
     """
 
     blocks: np.ndarray
     gain: float
-    noise: float
     spread: float
+    noise: float
 
 
 def _grid(cam: Camera) -> np.ndarray:
@@ -157,17 +163,13 @@ class FloorTest:
         out = {}
         for name, (gain, spread, noise) in stats.items():
             floor = self._floor[name]
-            contra = np.zeros(floor.shape, np.uint8)
-            support = np.zeros(floor.shape, np.uint8)
+            contra = np.zeros(floor.shape, bool)
             for other, (mx, my) in self._maps[name].items():
                 if other not in differs:
                     continue
                 seen = cv2.remap(differs[other], mx, my, cv2.INTER_NEAREST,
                                  borderMode=cv2.BORDER_CONSTANT, borderValue=128)
-                contra += seen == 0
-                support += seen == 255
-            blocks = np.full(floor.shape, UNKNOWN, np.uint8)
-            blocks[floor & (support >= 2)] = SHADOW
-            blocks[floor & (contra >= 1)] = PERSON
-            out[name] = Verdict(blocks, gain, noise, spread)
+                contra |= seen == 0
+            blocks = np.where(floor & contra, np.uint8(PERSON), np.uint8(UNKNOWN))
+            out[name] = Verdict(blocks, gain, spread, noise)
         return out

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from mocap.views.floor import PERSON, SHADOW, STEP, Verdict
+from mocap.views.floor import PERSON, STEP, Verdict
 
 
 @dataclass(frozen=True)
@@ -34,23 +34,10 @@ class SilhouetteParams:
         open_px, close_px: sizes of the clean-up opening and closing kernels.
         step: examine every ``step``-th pixel in x and y (2: four times faster), the
             mask brought back to full resolution by interpolating its boundary.
-        chroma_k, chroma_min, dark_chroma, margin: with the other views' word
-            (a :class:`~mocap.views.floor.Verdict`): the colour distortion threshold
-            is ``chroma_k`` times the image's typical colour noise, at least
-            ``chroma_min`` and at most ``chroma`` (by default both 18: the
-            threshold stays fixed. Lower, it finds more of a person in clothes near
-            the background's colour, on varieties 20-39 the mean share of each view's
-            person 0.930 -> 0.960 at 6, but mp4 ringing at the person's edges joins
-            the silhouette: on the studio's own look kick's left hand p95 60 -> 133 mm
-            at 12, walk's feet p95 44-47 -> 52-55); a pixel darker than its background by more than ``margin``
-            (or three times the image's brightness spread) with a distortion below
-            ``dark_chroma`` is a shadow or the person as the other views say.
-        shadow_veto: with a verdict, a pixel darker than ``dark`` whose floor point
-            two other views see darkened too (and none empty) is a shadow. Off: on
-            studio varieties 20-39 it removed more of the person (dark trousers, whose
-            floor points at the feet the others see hidden or in the person's shadow:
-            mean share of each view's person found 0.958 -> 0.948, with
-            ``chroma_min`` 6) than of shadows.
+        margin: with the other views' word (a :class:`~mocap.views.floor.Verdict`):
+            a pixel the single-image test leaves to the background, darker than its
+            background by more than ``margin`` (or three times the image's brightness
+            spread, after its gain), is the person's where the other views say so.
     """
 
     chroma: float = 18.0
@@ -60,11 +47,7 @@ class SilhouetteParams:
     open_px: int = 3
     close_px: int = 7
     step: int = 1
-    chroma_k: float = 3.0
-    chroma_min: float = 18.0
-    dark_chroma: float = 14.0
     margin: float = 0.06
-    shadow_veto: bool = False
 
 
 @dataclass(frozen=True)
@@ -235,16 +218,13 @@ def _test(image, back, inv_norm2, params, s: Scratch, key: str) -> np.ndarray:
 
 
 def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict: Verdict,
-           scratch: Scratch | None = None, roi: tuple[int, int, int, int] | None = None
-           ) -> np.ndarray:
-    """The foreground test with the other views' word on darker pixels.
-
-    A pixel is the person's when it is brighter than its background beyond
-    ``params.bright`` (after the frame's gain), or of another colour (its distortion
-    above the noise-set threshold) without being darker; a darker pixel is the
-    person's when its distortion exceeds ``params.dark_chroma`` too, when the other
-    views see the floor behind it empty (``PERSON``), or when it is darker than any
-    shadow (``params.dark``) and they do not see its floor darkened too (``SHADOW``).
+           scratch: Scratch | None = None, roi: tuple[int, int, int, int] | None = None,
+           boxes: ColourBoxes | None = None) -> np.ndarray:
+    """:func:`foreground` with the other views' word on darker pixels: in the blocks the
+    other views call the person's (``PERSON``), a pixel darker than its background
+    beyond ``params.margin`` (after the frame's gain) is foreground too, whatever its
+    colour. The single-image test decides every other pixel, and only these blocks'
+    pixels get the extra floating-point test.
 
     Args:
         verdict: this view's :class:`~mocap.views.floor.Verdict` for this frame.
@@ -254,33 +234,25 @@ def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict:
     """
     s = scratch or Scratch()
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, image.shape[1], image.shape[0])
-    h, w = y1 - y0, x1 - x0
-    box = np.s_[y0:y1, x0:x1]
-    img, prod = s.get("jimg", (h, w, 3), np.float32), s.get("jprod", (h, w, 3), np.float32)
-    dot, ii = s.get("jdot", (h, w), np.float32), s.get("jii", (h, w), np.float32)
-    alpha, chroma2 = s.get("jalpha", (h, w), np.float32), s.get("jchroma2", (h, w), np.float32)
-    img[...] = image[box]
-    cv2.add(img, (1.0, 1.0, 1.0, 0.0), dst=img)
-    cv2.transform(cv2.multiply(img, bg.image[box], dst=prod), _ONES, dst=dot)
-    cv2.transform(cv2.multiply(img, img, dst=prod), _ONES, dst=ii)
-    cv2.multiply(dot, bg.inv_norm2[box], dst=alpha)
-    cv2.subtract(ii, cv2.multiply(dot, alpha, dst=chroma2), dst=chroma2)
-    gain = verdict.gain
-    thr2 = min(max(params.chroma_min**2, params.chroma_k**2 * verdict.noise), params.chroma**2)
-    darker = alpha < gain * (1.0 - max(params.margin, 3.0 * verdict.spread))
-    other = chroma2 > thr2
-    fg = (other & ~darker) | (chroma2 > max(thr2, params.dark_chroma**2)) | (
-        alpha > params.bright * gain)
+    fg = foreground(image, bg, params, s, (x0, y0, x1, y1), boxes)
+    h, w = fg.shape
     by0, bx0 = y0 // STEP, x0 // STEP
-    by1, bx1 = -(-y1 // STEP), -(-x1 // STEP)
-    blocks = np.repeat(np.repeat(verdict.blocks[by0:by1, bx0:bx1], STEP, 0), STEP, 1)
-    blocks = blocks[y0 - by0 * STEP : y0 - by0 * STEP + h, x0 - bx0 * STEP : x0 - bx0 * STEP + w]
-    darker &= ~fg
-    dark = alpha < params.dark * gain
-    if params.shadow_veto:
-        dark &= blocks != SHADOW
-    fg |= darker & ((blocks == PERSON) | dark)
-    return fg.view(np.uint8) * np.uint8(255)
+    blocks = verdict.blocks[by0 : -(-y1 // STEP), bx0 : -(-x1 // STEP)] == PERSON
+    if not blocks.any():
+        return fg
+    ask = np.repeat(np.repeat(blocks.view(np.uint8), STEP, 0), STEP, 1)
+    ask = ask[y0 - by0 * STEP : y0 - by0 * STEP + h, x0 - bx0 * STEP : x0 - bx0 * STEP + w]
+    found = cv2.findNonZero(cv2.bitwise_and(ask, cv2.bitwise_not(fg)))
+    if found is None:
+        return fg
+    xy = found.reshape(-1, 2)
+    at = (xy[:, 1] + y0) * image.shape[1] + (xy[:, 0] + x0)  # in the whole image
+    pixels = np.take(image.reshape(-1, 3), at, axis=0).astype(np.float32) + 1.0
+    back = np.take(bg.image.reshape(-1, 3), at, axis=0)
+    alpha = (pixels * back).sum(axis=1) * np.take(bg.inv_norm2.reshape(-1), at)
+    darker = alpha < verdict.gain * (1.0 - max(params.margin, 3.0 * verdict.spread))
+    fg.reshape(-1)[xy[darker, 1] * w + xy[darker, 0]] = 255
+    return fg
 
 
 def silhouette(
@@ -320,8 +292,8 @@ def silhouette(
     h, w = image.shape[:2]
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
     k = params.step
-    if verdict is not None:
-        fg = judged(image, bg, params, verdict, scratch, (x0, y0, x1, y1))
+    if verdict is not None and k == 1:
+        fg = judged(image, bg, params, verdict, scratch, (x0, y0, x1, y1), boxes)
     elif k == 1:
         fg = foreground(image, bg, params, scratch, (x0, y0, x1, y1), boxes)
     else:
