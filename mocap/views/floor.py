@@ -39,6 +39,8 @@ import numpy as np
 
 from mocap.model.rig import Camera, Rig
 
+_ONES = np.ones((1, 3), np.float32)
+
 STEP = 4
 """Block size, pixels: the cross-view test works on a grid of STEP x STEP blocks."""
 
@@ -85,9 +87,10 @@ def _small(image: np.ndarray) -> np.ndarray:
 def _ratio(image: np.ndarray, plate: np.ndarray, inv_norm2: np.ndarray):
     """Brightness ratio and squared colour distortion of ``image`` against ``plate``
     (float32, the same shape), the test of :mod:`mocap.views.silhouette`."""
-    dot = (image * plate).sum(axis=2)
-    alpha = dot * inv_norm2
-    return alpha, (image * image).sum(axis=2) - dot * alpha
+    dot = cv2.transform(cv2.multiply(image, plate), _ONES)
+    alpha = cv2.multiply(dot, inv_norm2)
+    return alpha, cv2.subtract(cv2.transform(cv2.multiply(image, image), _ONES),
+                               cv2.multiply(dot, alpha))
 
 
 class FloorTest:
@@ -118,10 +121,11 @@ class FloorTest:
         for cam in rig:
             plate = np.asarray(plates[cam.name])
             p = _small(plate)
-            self._plates[cam.name], self._inv[cam.name] = p, 1.0 / (p * p).sum(axis=2)
+            self._plates[cam.name] = p
+            self._inv[cam.name] = (1.0 / (p * p).sum(axis=2)).astype(np.float32)
             # every 7th pixel at full resolution, for the noise (block means hide it)
             q = plate[3::7, 3::7].astype(np.float32) + 1.0
-            self._sub[cam.name] = (q, 1.0 / (q * q).sum(axis=2))
+            self._sub[cam.name] = (q, (1.0 / (q * q).sum(axis=2)).astype(np.float32))
         self._maps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
         self._floor: dict[str, np.ndarray] = {}
         for cam in rig:
@@ -139,7 +143,9 @@ class FloorTest:
                 q = (other.project(points) - (STEP - 1) / 2) / STEP  # into its block grid
                 q = np.where(np.isfinite(q), q, -1.0).astype(np.float32)
                 mx, my = (q[:, k].reshape(grid.shape[:2]).copy() for k in (0, 1))
-                self._maps[cam.name][other.name] = (mx, my)
+                # fixed-point tables: remap's fast path (float ones cost ~20x as much)
+                self._maps[cam.name][other.name] = cv2.convertMaps(
+                    mx, my, cv2.CV_16SC2, nninterpolation=True)
 
     def __call__(self, images: Mapping[str, np.ndarray | None]) -> dict[str, Verdict]:
         """{camera: Verdict} for the cameras with an image in ``images``."""
@@ -170,6 +176,8 @@ class FloorTest:
                 seen = cv2.remap(differs[other], mx, my, cv2.INTER_NEAREST,
                                  borderMode=cv2.BORDER_CONSTANT, borderValue=128)
                 contra |= seen == 0
-            blocks = np.where(floor & contra, np.uint8(PERSON), np.uint8(UNKNOWN))
+            # only where this view itself differs: the rest is background to begin with
+            blocks = np.where(floor & contra & (differs[name] > 0), np.uint8(PERSON),
+                              np.uint8(UNKNOWN))
             out[name] = Verdict(blocks, gain, spread, noise)
         return out
