@@ -60,9 +60,10 @@ def test_a_patch_darkened_in_every_view_is_not_called_the_persons(rig):
     side = rig.by_role("side")[0]
     r, c = _centre_block(side, (0.0, 0.0, 0.0))
     assert verdicts[side.name].blocks[r, c] == UNKNOWN  # a shadow: no view sees it empty
-    # the frame's gain and noise are the background's: nearly 1, a few grey levels^2
+    # the frame's gain and spread are the background's: nearly 1, and the sensor
+    # noise's share of the brightness (2 grey levels of 120)
     assert abs(verdicts[side.name].gain - 1.0) < 0.02
-    assert 0.0 < verdicts[side.name].noise < 30.0
+    assert 0.005 < verdicts[side.name].spread < 0.05
 
 
 def test_a_dark_patch_only_one_view_sees_is_the_persons(rig):

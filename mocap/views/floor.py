@@ -58,15 +58,11 @@ class Verdict:
         blocks: (ceil(H / STEP), ceil(W / STEP)) uint8, UNKNOWN / PERSON.
         gain: the image's median brightness ratio to its background.
         spread: robust spread of the brightness ratio over the image.
-        noise: the image's median squared colour distortion (grey levels squared):
-            what the background's own pixels show of sensor noise and compression
-            (sets the blocks' colour test).
     """
 
     blocks: np.ndarray
     gain: float
     spread: float
-    noise: float
 
 
 def _grid(cam: Camera) -> np.ndarray:
@@ -179,5 +175,5 @@ class FloorTest:
             # only where this view itself differs: the rest is background to begin with
             blocks = np.where(floor & contra & (differs[name] > 0), np.uint8(PERSON),
                               np.uint8(UNKNOWN))
-            out[name] = Verdict(blocks, gain, spread, noise)
+            out[name] = Verdict(blocks, gain, spread)
         return out
