@@ -112,20 +112,28 @@ def _judge(rig, plates, images, with_verdicts):
             for c in rig}
 
 
+def _shares(rig, plates, images, masks, share):
+    """{with the other views' word: share(silhouette, truth mask) pooled over the side
+    views}, for False and True; ``share`` returns (count, of)."""
+    out = {}
+    for flag in (False, True):
+        sil = _judge(rig, plates, images, flag)
+        got = np.array([share(sil[c.name], masks[c.name]) for c in rig.by_role("side")])
+        out[flag] = got[:, 0].sum() / got[:, 1].sum()
+    return out
+
+
 def test_grey_trousers_on_a_grey_floor_are_kept():
     # studio variety 20 (one of those the cross-view test was chosen on): grey-mauve
     # trousers on a grey-green floor, 7 side cameras; to one view the legs are the
     # floor in shade, to the others the person
     rig, plates, images, masks = _render(None, frame=27, variety=20)
-    recall = {}
-    for flag in (False, True):
-        sil = _judge(rig, plates, images, flag)
-        got, total = 0, 0
-        for cam in rig.by_role("side"):
-            truth = cv2.erode(masks[cam.name], np.ones((5, 5))) > 0
-            got += int((sil[cam.name] & truth).sum())
-            total += int(truth.sum())
-        recall[flag] = got / total
+
+    def found(sil, mask):
+        truth = cv2.erode(mask, np.ones((5, 5))) > 0
+        return int((sil & truth).sum()), int(truth.sum())
+
+    recall = _shares(rig, plates, images, masks, found)
     assert recall[False] < 0.8, recall  # the failure class is there to begin with
     assert recall[True] > recall[False] + 0.1, recall
 
@@ -134,14 +142,11 @@ def test_the_shadow_of_a_dim_room_is_no_worse_for_the_other_views_word():
     # a dim room: the actor's shadow on the floor is darker than params.dark, which
     # one view alone calls the person; the other views add nothing to it
     rig, plates, images, masks = _render({"light": {"ambient": 0.2, "diffuse": 0.9}})
-    extra = {}
-    for flag in (False, True):
-        sil = _judge(rig, plates, images, flag)
-        out, area = 0, 0
-        for cam in rig.by_role("side"):
-            near = cv2.dilate(masks[cam.name], np.ones((9, 9))) > 0
-            out += int((sil[cam.name] & ~near).sum())
-            area += int((masks[cam.name] > 0).sum())
-        extra[flag] = out / area
+
+    def outside(sil, mask):
+        near = cv2.dilate(mask, np.ones((9, 9))) > 0
+        return int((sil & ~near).sum()), int((mask > 0).sum())
+
+    extra = _shares(rig, plates, images, masks, outside)
     assert extra[False] > 0.05, extra  # the shadow joins the silhouette (still weak)
     assert extra[True] <= extra[False] * 1.05 + 0.01, extra

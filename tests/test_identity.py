@@ -29,37 +29,34 @@ def test_hands_across_the_midline_count_as_sides_and_a_short_crossing_does_not()
     assert labels_contradicted(one_missing, SHOULDERS, LEFT, 0.84, 0.15) is None
 
 
-def test_the_engine_swaps_a_contradicted_pair_back_after_the_frames_it_allows():
+J = {n: i for i, n in enumerate(JOINTS)}
+
+
+def _swapped_hands_frame(engine):
+    """One frame's check of hands labelled the wrong way round (out of reach)."""
     from mocap.engine.engine import Diagnostics
 
+    pos = np.zeros((len(JOINTS), 3))
+    pos[J["l_hand"]], pos[J["r_hand"]] = [0.0, -0.9, 1.45], [0.0, 0.9, 1.45]
+    conf = np.ones(len(JOINTS))
+    conf[J["l_hand"]] = 0.5
+    diag = Diagnostics()
+    diag.views = {"l_hand": ["h0"], "r_hand": ["h1", "h2"]}
+    engine._check_identity(pos, conf, diag, "hands", ("l_hand", "r_hand"), SHOULDERS, 0.84,
+                           LEFT)
+    return pos, conf, diag
+
+
+def test_the_engine_swaps_a_contradicted_pair_back_after_the_frames_it_allows():
     rig = Rig.load(Path(__file__).resolve().parent.parent / "configs" / "studio.yaml")
     plates = {c.name: np.zeros((c.size[1], c.size[0], 3), np.uint8) for c in rig}
     body = Body.default()
     with Engine(rig, body, plates, EngineParams(identity_frames=3, floor_test=False)) as eng:
-        J = {n: i for i, n in enumerate(JOINTS)}
-        swaps = []
-        for frame in range(4):
-            pos = np.zeros((len(JOINTS), 3))
-            pos[J["l_hand"]], pos[J["r_hand"]] = [0.0, -0.9, 1.45], [0.0, 0.9, 1.45]
-            conf = np.ones(len(JOINTS))
-            conf[J["l_hand"]] = 0.5
-            diag = Diagnostics()
-            diag.views = {"l_hand": ["h0"], "r_hand": ["h1", "h2"]}
-            eng._check_identity(pos, conf, diag, "hands", ("l_hand", "r_hand"), SHOULDERS,
-                                0.84, LEFT)
-            swaps.append(diag.swapped)
+        swaps = [_swapped_hands_frame(eng)[2].swapped for _ in range(4)]
         assert swaps == [[], [], ["hands"], []]  # the third frame running, then anew
     # what was swapped: positions, confidences and views went with the labels
-    eng2 = Engine(rig, body, plates, EngineParams(identity_frames=1, floor_test=False))
-    with eng2:
-        pos = np.zeros((len(JOINTS), 3))
-        pos[J["l_hand"]], pos[J["r_hand"]] = [0.0, -0.9, 1.45], [0.0, 0.9, 1.45]
-        conf = np.ones(len(JOINTS))
-        conf[J["l_hand"]] = 0.5
-        diag = Diagnostics()
-        diag.views = {"l_hand": ["h0"], "r_hand": ["h1", "h2"]}
-        eng2._check_identity(pos, conf, diag, "hands", ("l_hand", "r_hand"), SHOULDERS,
-                             0.84, LEFT)
+    with Engine(rig, body, plates, EngineParams(identity_frames=1, floor_test=False)) as eng:
+        pos, conf, diag = _swapped_hands_frame(eng)
         assert np.allclose(pos[J["l_hand"]], [0.0, 0.9, 1.45])
         assert conf[J["r_hand"]] == 0.5 and conf[J["l_hand"]] == 1.0
         assert diag.views == {"l_hand": ["h1", "h2"], "r_hand": ["h0"]}
