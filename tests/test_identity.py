@@ -1,12 +1,12 @@
 """Left/right identity: a pair's labels that contradict the body are swapped back
-(mocap/fusion/hands.py labels_contradicted, the engine's counter over frames)."""
+(mocap/fusion/identity.py: labels_contradicted, IdentityCheck)."""
 
 from pathlib import Path
 
 import numpy as np
 
 from mocap.engine import Engine, EngineParams
-from mocap.fusion.hands import labels_contradicted
+from mocap.fusion.identity import labels_contradicted
 from mocap.model import JOINTS, Body, Rig
 
 LEFT = np.array([0.0, 1.0, 0.0])  # facing +X: the body's left is +Y

@@ -37,7 +37,7 @@ import numpy as np
 
 from mocap.engine.analysis import ViewAnalysis
 from mocap.engine.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
-from mocap.fusion import consensus, hull, legs, limbs, selection, trunk
+from mocap.fusion import consensus, hull, identity, legs, limbs, selection, trunk
 from mocap.fusion import hands as hands_mod
 from mocap.fusion.hands import HANDS
 from mocap.fusion.legs import FEET
@@ -127,7 +127,7 @@ class Engine:
         self.previous: np.ndarray | None = None  # (14, 3)
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
-        self._contradicted: dict[str, dict[str, int]] = {}  # pair -> frames running
+        self.identity = identity.IdentityCheck(self.params.identity_frames)
         self.missed = 0
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
@@ -139,7 +139,7 @@ class Engine:
         self.previous = None
         self.velocity = np.zeros((len(JOINTS), 3))
         self.missed = 0
-        self._contradicted = {}
+        self.identity.reset()
         self.views.reset()
 
     def close(self) -> None:
@@ -272,33 +272,15 @@ class Engine:
 
     def _check_identity(self, pos, conf, diag, pair: str, names, roots, reach, left,
                         also=()) -> None:
-        """Swap a pair's labels back (in ``pos``, ``conf`` and the views; ``also``: a
-        pair that goes with them, the knees with the feet) once they
-        have contradicted the body (:func:`mocap.fusion.hands.labels_contradicted`)
-        for ``identity_frames`` frames running: out of reach at once, across the
-        midline for twice as long. The swapped pose becomes the next frame's prior."""
-        prm = self.params
-        if prm.identity_frames <= 0:
-            return
+        """Swap a pair's labels back (``pos``, ``conf``, the views; ``also``: the pair
+        that goes with them, the knees with the feet) when
+        :class:`mocap.fusion.identity.IdentityCheck` says so."""
         idx = [JI[n] for n in names]
-        margin = prm.identity_margin_feet if pair == "feet" else prm.identity_margin
-        how = hands_mod.labels_contradicted(pos[idx], roots, left, reach, margin)
-        count = self._contradicted.get(pair, {})
-        count = {k: count.get(k, 0) + 1 for k in ("reach", "sides") if k == how}
-        self._contradicted[pair] = count
-        if count.get("reach", 0) >= prm.identity_frames or \
-                count.get("sides", 0) >= 2 * prm.identity_frames:
-            both = idx + [JI[n] for n in also]
-            swap = idx[::-1] + [JI[n] for n in also[::-1]]
-            pos[both], conf[both] = pos[swap], conf[swap]
-            views = [diag.views.get(n) for n in names]
-            for n, v in zip(names, views[::-1], strict=True):
-                if v is None:
-                    diag.views.pop(n, None)
-                else:
-                    diag.views[n] = v
+        margin = (self.params.identity_margin_feet if pair == "feet"
+                  else self.params.identity_margin)
+        if self.identity.check(pair, pos[idx], roots, left, reach, margin):
+            identity.swap_labels(pos, conf, diag.views, names, idx, [JI[n] for n in also])
             diag.swapped.append(pair)
-            self._contradicted[pair] = {}
 
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params

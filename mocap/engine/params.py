@@ -87,7 +87,7 @@ class EngineParams:
             running (each out of its own root's reach and within the other's), or
             twice as many with each across the midline by ``identity_margin`` m
             (the feet: ``identity_margin_feet``, a walk's feet lie only 0.1 m either
-            side; :func:`mocap.fusion.hands.labels_contradicted`); 0 frames: never.
+            side; :func:`mocap.fusion.identity.labels_contradicted`); 0 frames: never.
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for

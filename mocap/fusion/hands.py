@@ -317,32 +317,3 @@ def one_for_two(hands: list, tips, from_above, reaches, priors, top_name: str, a
             hands[best] = (hit, 0.0, {top_name: 0})
             return True
     return False
-
-
-def labels_contradicted(points: np.ndarray, roots: np.ndarray, left: np.ndarray,
-                        reach: float, side_margin: float) -> str | None:
-    """Whether a pair's labels (left, right) contradict the body, and how.
-
-    Args:
-        points: (2, 3) the pair (left first), metres; roots: (2, 3) their roots (the
-            shoulders for the hands, the hips for the feet); left: (3,) unit, the
-            body's left across its facing.
-        reach: how far from its root a limb's end can be, metres.
-        side_margin: how far past the body's midline each must lie, metres, for the
-            sides to count.
-    Returns:
-        ``"reach"`` when each lies beyond its own root's reach and within the other's;
-        ``"sides"`` when the left one lies right of the midline and the right one left,
-        each by ``side_margin``, and each nearer the other's root; else None (also
-        when either is unknown).
-    """
-    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(roots))):
-        return None
-    d = np.linalg.norm(points[:, None] - roots[None], axis=2)  # [point, root]
-    if d[0, 0] > reach and d[1, 1] > reach and d[0, 1] <= reach and d[1, 0] <= reach:
-        return "reach"
-    side = (points - roots.mean(axis=0)) @ left  # > 0: on the body's left
-    if side[0] < -side_margin and side[1] > side_margin and d[0, 1] < d[0, 0] \
-            and d[1, 0] < d[1, 1]:
-        return "sides"
-    return None

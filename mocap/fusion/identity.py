@@ -1,0 +1,88 @@
+"""Left/right identity: a pair's labels (hands, feet) checked against the body, frame
+after frame, and swapped back once they have contradicted it for a while.
+
+The fusion labels each pair by its priors, sides and reach (:mod:`mocap.fusion.hands`,
+:mod:`mocap.fusion.legs`); once it has swapped them (after a kick's arms cross), the
+priors keep the swap. :func:`labels_contradicted` says whether one frame's labels
+contradict the body; :class:`IdentityCheck` counts the frames running and swaps back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def labels_contradicted(points: np.ndarray, roots: np.ndarray, left: np.ndarray,
+                        reach: float, side_margin: float) -> str | None:
+    """Whether a pair's labels (left, right) contradict the body, and how.
+
+    Args:
+        points: (2, 3) the pair (left first), metres; roots: (2, 3) their roots (the
+            shoulders for the hands, the hips for the feet); left: (3,) unit, the
+            body's left across its facing.
+        reach: how far from its root a limb's end can be, metres.
+        side_margin: how far past the body's midline each must lie, metres, for the
+            sides to count.
+    Returns:
+        ``"reach"`` when each lies beyond its own root's reach and within the other's;
+        ``"sides"`` when the left one lies right of the midline and the right one left,
+        each by ``side_margin``, and each nearer the other's root; else None (also
+        when either is unknown).
+    """
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(roots))):
+        return None
+    d = np.linalg.norm(points[:, None] - roots[None], axis=2)  # [point, root]
+    if d[0, 0] > reach and d[1, 1] > reach and d[0, 1] <= reach and d[1, 0] <= reach:
+        return "reach"
+    side = (points - roots.mean(axis=0)) @ left  # > 0: on the body's left
+    if side[0] < -side_margin and side[1] > side_margin and d[0, 1] < d[0, 0] \
+            and d[1, 0] < d[1, 1]:
+        return "sides"
+    return None
+
+
+class IdentityCheck:
+    """Frames running each pair has contradicted the body, and the swap back.
+
+    Args:
+        frames: contradicted this many frames running out of reach (twice as many
+            across the midline), a pair is swapped back; 0: never.
+    """
+
+    def __init__(self, frames: int) -> None:
+        self.frames = frames
+        self._running: dict[str, dict[str, int]] = {}
+
+    def reset(self) -> None:
+        self._running = {}
+
+    def check(self, pair: str, points: np.ndarray, roots: np.ndarray, left: np.ndarray,
+              reach: float, side_margin: float) -> bool:
+        """Whether to swap ``pair``'s labels this frame (arguments as for
+        :func:`labels_contradicted`); a swap starts the count anew."""
+        if self.frames <= 0:
+            return False
+        how = labels_contradicted(points, roots, left, reach, side_margin)
+        running = self._running.get(pair, {})
+        running = {k: running.get(k, 0) + 1 for k in ("reach", "sides") if k == how}
+        swap = running.get("reach", 0) >= self.frames or \
+            running.get("sides", 0) >= 2 * self.frames
+        self._running[pair] = {} if swap else running
+        return swap
+
+
+def swap_labels(pos: np.ndarray, conf: np.ndarray, views: dict, names: Sequence[str],
+                index: Sequence[int], also: Sequence[int] = ()) -> None:
+    """Swap a pair's rows (``index``, and the pair ``also`` that goes with it) of
+    ``pos`` and ``conf`` in place, and its cameras in ``views`` (landmark -> list)."""
+    both = list(index) + list(also)
+    swap = list(index[::-1]) + list(also[::-1])
+    pos[both], conf[both] = pos[swap], conf[swap]
+    got = [views.get(n) for n in names]
+    for n, v in zip(names, got[::-1], strict=True):
+        if v is None:
+            views.pop(n, None)
+        else:
+            views[n] = v
