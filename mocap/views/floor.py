@@ -155,7 +155,7 @@ class FloorTest:
             gain = float(np.median(a_sub))
             spread = 1.4826 * float(np.median(np.abs(a_sub - gain)))
             noise = float(np.median(c_sub))
-            stats[name] = (gain, spread, noise)
+            stats[name] = (gain, spread)
             # (a block averages its pixels' noise, but not compression's blocky errors:
             # the thresholds of single pixels, the darkening's least margin halved)
             darker = alpha < gain * (1.0 - max(self.margin, 3.0 * spread))
@@ -163,7 +163,7 @@ class FloorTest:
             d = (darker | other | (alpha > gain * 1.25)).astype(np.uint8) * 255
             differs[name] = cv2.dilate(d, np.ones((5, 5), np.uint8))  # a shadow's soft edge
         out = {}
-        for name, (gain, spread, noise) in stats.items():
+        for name, (gain, spread) in stats.items():
             floor = self._floor[name]
             contra = np.zeros(floor.shape, bool)
             for other, (mx, my) in self._maps[name].items():
