@@ -21,6 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.metrics import landmark_errors, summarize
 from mocap.model import JOINTS, PoseWriter, Recording
 
@@ -55,10 +56,10 @@ def parse_varieties(text: str) -> list[int]:
             else:
                 out.append(int(part))
         except ValueError:
-            raise ValueError(f"--varieties: expected numbers and ranges like 1000-1023 or "
+            raise InputError(f"--varieties: expected numbers and ranges like 1000-1023 or "
                              f"1,2,7-9, got {text!r}") from None
     if not out or min(out) < 0:
-        raise ValueError(f"--varieties: expected numbers >= 0, got {text!r}")
+        raise InputError(f"--varieties: expected numbers >= 0, got {text!r}")
     return out
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import Body, Pose, PoseWriter, Recording, Rig
 
 FOURCC = "mp4v"
@@ -32,7 +33,7 @@ FOURCC = "mp4v"
 FRAME_DIGITS = 6
 
 
-class TakeError(ValueError):
+class TakeError(InputError):
     """A take directory that cannot be read as one; the message names the file."""
 
 
@@ -91,7 +92,7 @@ class TakeWriter:
     def _check(self, name: str, image: np.ndarray, what: str) -> None:
         w, h = self.rig[name].size
         if image.shape != (h, w, 3) or image.dtype != np.uint8:
-            raise ValueError(
+            raise InputError(
                 f"take writer: {what} of camera '{name}' is {image.shape} {image.dtype}; "
                 f"rig field 'size' says {w}x{h} (expected ({h}, {w}, 3) uint8 BGR)"
             )

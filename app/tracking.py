@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap.engine import Diagnostics, Engine, EngineParams
+from mocap.errors import InputError
 from mocap.model import Body, Pose
 from mocap.views import Background
 
@@ -27,7 +28,7 @@ def learn_backgrounds(take, samples: int = 31) -> dict[str, np.ndarray]:
     across the whole take (the person moves, the room does not)."""
     frames = list(take.frames())
     if not frames:
-        raise ValueError(f"{take.dir}: the take has no frames to learn a background from")
+        raise InputError(f"{take.dir}: the take has no frames to learn a background from")
     pick = np.linspace(0, len(frames) - 1, min(samples, len(frames))).round().astype(int)
     out = {}
     for cam in take.rig:

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, is_dataclass
 from pathlib import Path
 
+from mocap.errors import InputError
 from mocap.model import read_yaml
 
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "configs" / "physics.yaml"
@@ -24,7 +25,7 @@ BONE_KINDS = ("head", "torso", "upper_arm", "forearm", "thigh", "shank", "foot")
 """The capsule kinds of the avatar; ``avatar.radius`` gives one radius per kind."""
 
 
-class PhysicsConfigError(ValueError):
+class PhysicsConfigError(InputError):
     """A physics configuration that cannot run; the message names the file and field."""
 
 

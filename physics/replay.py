@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import JOINTS, Body, Pose, Recording
 from physics import skeleton
 from physics.config import PhysicsConfig
@@ -41,7 +42,7 @@ def resample(recording: Recording, frame_dt: float) -> tuple[list[Pose], bool]:
     """
     if len(recording) == 0:
         where = recording.path or "recording"
-        raise ValueError(f"{where}: no frames to replay (only a header)")
+        raise InputError(f"{where}: no frames to replay (only a header)")
     times = recording.times
     pos = recording.positions
     t0 = times[0]

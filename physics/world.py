@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import JOINTS, Body, Pose
 from physics.avatar import GROUP_AVATAR, GROUP_BALL, GROUP_STATIC, Avatar, BoneStates
 from physics.ball import BallState, air_velocity_change, create_ball, read_ball
@@ -93,7 +94,7 @@ class World:
         rest = cfg.ball.rest if ball_rest is None else ball_rest
         self.ball_rest = np.asarray(rest, dtype=np.float64)
         if self.ball_rest.shape != (2,) or not np.all(np.isfinite(self.ball_rest)):
-            raise ValueError(f"ball_rest: expected finite (x, y) metres, got {ball_rest!r}")
+            raise InputError(f"ball_rest: expected finite (x, y) metres, got {ball_rest!r}")
         self.client = c = pb.connect(pb.DIRECT)
         pb.setPhysicsEngineParameter(
             fixedTimeStep=cfg.time.dt, numSubSteps=0, numSolverIterations=cfg.solver.iterations,
@@ -187,7 +188,7 @@ class World:
         if xy is not None:
             xy = np.asarray(xy, dtype=np.float64)
             if xy.shape != (2,) or not np.all(np.isfinite(xy)):
-                raise ValueError(f"reset_ball: expected finite (x, y) metres, got {xy!r}")
+                raise InputError(f"reset_ball: expected finite (x, y) metres, got {xy!r}")
             self.ball_rest = xy
         self.place_ball((*self.ball_rest, self.config.ball.radius))
         self.resets += 1

@@ -13,6 +13,8 @@ import struct
 import zlib
 from pathlib import Path
 
+from mocap.errors import InputError
+
 DEFAULT_SPEC = Path(__file__).resolve().parents[2] / "configs" / "board.yaml"
 MARGIN_M = 0.015  # white border around the squares, metres (the caption sits in it)
 ISO_A = [(f"A{i}", 1189 / 2 ** (i / 2), 841 / 2 ** (i / 2)) for i in range(6)]  # long, short mm
@@ -71,7 +73,7 @@ def run(args) -> int:
 
     spec = _spec(args)
     if not 30 <= args.dpi <= 1200:
-        raise ValueError(f"--dpi: expected 30-1200, got {args.dpi}")
+        raise InputError(f"--dpi: expected 30-1200, got {args.dpi}")
     px_per_m = args.dpi / 0.0254
     px_sq = int(round(spec.square * px_per_m))
     margin = int(round(MARGIN_M * px_per_m))
@@ -86,7 +88,7 @@ def run(args) -> int:
                 cv2.FONT_HERSHEY_SIMPLEX, scale, 100, max(1, int(scale * 1.5)), cv2.LINE_AA)
     out = Path(args.out)
     if out.suffix.lower() != ".png":
-        raise ValueError(f"--out {out}: expected a .png file name")
+        raise InputError(f"--out {out}: expected a .png file name")
     out.parent.mkdir(parents=True, exist_ok=True)
     ok, buf = cv2.imencode(".png", img)
     if not ok:

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap.errors import InputError
+
 VIDEO = (".mp4", ".avi", ".mov", ".mkv")
 IMAGES = (".png", ".jpg", ".jpeg")
 SAMPLES = 6  # frames kept per camera to explain a failed detection
@@ -58,11 +60,11 @@ def camera_sources(calib_dir: Path) -> dict[str, Path]:
         else:
             continue
         if name in out:
-            raise ValueError(f"{calib_dir}: camera '{name}' has both {out[name].name} and "
+            raise InputError(f"{calib_dir}: camera '{name}' has both {out[name].name} and "
                              f"{p.name}; keep one")
         out[name] = p
     if not out:
-        raise ValueError(f"{calib_dir}: no cameras found; expected <camera>.mp4 files or "
+        raise InputError(f"{calib_dir}: no cameras found; expected <camera>.mp4 files or "
                          f"<camera>/ folders of frames named 000000.png, 000001.png, ...")
     return out
 
@@ -92,7 +94,7 @@ def read_frames(source: Path, step: int = 1):
     files = sorted(f for f in source.iterdir() if f.suffix.lower() in IMAGES)
     for f in files:
         if not f.stem.isdigit():
-            raise ValueError(f"{f}: frame files must be named by their index, e.g. "
+            raise InputError(f"{f}: frame files must be named by their index, e.g. "
                              f"000012{f.suffix}")
         k = int(f.stem)
         if k % step:
@@ -141,7 +143,7 @@ def detect_all(sources: dict[str, Path], spec, step: int, progress: bool):
             if size is None:
                 size = (w, h)
             elif size != (w, h):
-                raise ValueError(f"camera '{name}': frame {k} is {w}x{h} but its earlier "
+                raise InputError(f"camera '{name}': frame {k} is {w}x{h} but its earlier "
                                  f"frames are {size[0]}x{size[1]}")
             d = detector.detect(img)
             if d is not None:
@@ -154,7 +156,7 @@ def detect_all(sources: dict[str, Path], spec, step: int, progress: bool):
                     keep, stride = keep[::2], 2 * stride
             n += 1
         if size is None:
-            raise ValueError(f"camera '{name}': {src} holds no frames")
+            raise InputError(f"camera '{name}': {src} holds no frames")
         detections[name], sizes[name] = dets, size
         samples[name] = keep
         best.setdefault(name, (None, samples[name][0]))
@@ -168,9 +170,9 @@ def parse_roles(text: str | None, names: list[str]) -> dict[str, str]:
     for item in filter(None, (s.strip() for s in (text or "").split(","))):
         name, _, role = item.partition("=")
         if role not in ROLES:
-            raise ValueError(f"--roles: expected name=side or name=top, got {item!r}")
+            raise InputError(f"--roles: expected name=side or name=top, got {item!r}")
         if name not in names:
-            raise ValueError(f"--roles: no camera named '{name}'; cameras: {names}")
+            raise InputError(f"--roles: no camera named '{name}'; cameras: {names}")
         roles[name] = role
     return roles
 
@@ -184,7 +186,7 @@ def run(args) -> int:
 
     spec = BoardSpec.load(args.board)
     if args.step < 1:
-        raise ValueError(f"--step: expected a positive integer, got {args.step}")
+        raise InputError(f"--step: expected a positive integer, got {args.step}")
     sources = camera_sources(Path(args.calib_dir))
     roles = parse_roles(args.roles, list(sources))
     detections, sizes, best, samples = detect_all(sources, spec, args.step, not args.quiet)

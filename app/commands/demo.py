@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap.errors import InputError
+
 DEFAULT_PROGRAM = "kick,punch,kick,walk:3,kick"
 DEFAULT_SECONDS = 16.0
 
@@ -87,7 +89,7 @@ def run(args) -> int:
                     EngineParams(threads=args.threads, processes=args.processes))
     config = PhysicsConfig.load()
     if config.time.frame_fps != rig.fps:
-        raise ValueError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
+        raise InputError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
                          f"{config.time.frame_fps:g}")
     world = World(config, body)
     renderer = SceneRenderer(size=(w, h))

@@ -8,6 +8,7 @@ import numpy as np
 
 from app.tracking import choose_body, engine_for, run_take
 from mocap.engine import LIMB_METHODS, EngineParams
+from mocap.errors import InputError
 from mocap.metrics import LIMB_CHAINS, ik_limbs, landmark_errors, summarize
 from mocap.model import JOINTS, Recording
 from mocap.model import J as JI
@@ -31,7 +32,7 @@ def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False,
     """Errors of a recording (or of the engine run now) against the take's truth."""
     truth = take.truth
     if truth is None:
-        raise ValueError(f"{take.dir}: no truth.jsonl to evaluate against")
+        raise InputError(f"{take.dir}: no truth.jsonl to evaluate against")
     if poses is None:
         engine = engine_for(take, body, EngineParams(limb_method=limbs, processes=processes))
         est, lost = [], 0

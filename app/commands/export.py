@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import Body, Recording
 from mocap.puppet import OneEuro, OneEuroParams
 from mocap.puppet.retarget import Skeleton, forward, landmarks, retarget
@@ -75,11 +76,11 @@ def run(args) -> int:
     path = Path(args.poses)
     rec = Recording.load(path)
     if len(rec) == 0:
-        raise ValueError(f"{path}: the recording has no frames to export")
+        raise InputError(f"{path}: the recording has no frames to export")
     body, body_src = choose_body(path, args.body)
     fps = args.fps if args.fps is not None else rec.fps
     if not fps > 0:
-        raise ValueError(f"--fps: expected a positive frame rate, got {fps}")
+        raise InputError(f"--fps: expected a positive frame rate, got {fps}")
     pick = frame_indices(rec.times, fps)
     raw = positions = rec.positions[pick]
     times = rec.times[0] + np.arange(len(pick)) / fps

@@ -6,6 +6,8 @@ import json
 import time
 from pathlib import Path
 
+from mocap.errors import InputError
+
 
 def register(sub) -> None:
     p = sub.add_parser("matrix", help="measure the engine across studio varieties x motions")
@@ -35,10 +37,10 @@ def run(args) -> int:
     motions = [m.strip() for m in args.motions.split(",") if m.strip()]
     unknown = [m for m in motions if m not in clip_names()]
     if unknown or not motions:
-        raise ValueError(f"--motions: unknown motion {unknown[0] if unknown else '(none)'!r}; "
+        raise InputError(f"--motions: unknown motion {unknown[0] if unknown else '(none)'!r}; "
                          f"the motions are {', '.join(clip_names())}")
     if args.seconds <= 0:
-        raise ValueError(f"--seconds: expected a positive number, got {args.seconds}")
+        raise InputError(f"--seconds: expected a positive number, got {args.seconds}")
     out = Path(args.out)
     cache = Path(args.cache) if args.cache else out / "takes"
     cells = [Cell(v, m, args.seconds, args.seed) for v in varieties for m in motions]

@@ -12,12 +12,14 @@ import argparse
 import json
 import sys
 
+from mocap.errors import InputError
+
 
 def _xy(text: str) -> tuple[float, float]:
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
-        raise ValueError(f"--ball: expected X,Y in metres (e.g. 0.12,0.30), got {text!r}") from None
+        raise InputError(f"--ball: expected X,Y in metres (e.g. 0.12,0.30), got {text!r}") from None
     return x, y
 
 
@@ -25,9 +27,9 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise ValueError(f"--video-size: expected WIDTHxHEIGHT, got {text!r}") from None
+        raise InputError(f"--video-size: expected WIDTHxHEIGHT, got {text!r}") from None
     if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise ValueError(f"--video-size: {w}x{h} is out of range")
+        raise InputError(f"--video-size: {w}x{h} is out of range")
     return w, h
 
 

@@ -20,13 +20,14 @@ import sys
 from pathlib import Path
 
 from app.commands.export import add_smoothing_args, smoothing_params
+from mocap.errors import InputError
 from mocap.model import Body, Pose, Recording
 
 STUDIO_RIG = Path(__file__).resolve().parents[2] / "configs" / "studio.yaml"
 KINDS = ("take", "studio", "rig")
 
 
-class SourceUnavailable(ValueError):
+class SourceUnavailable(InputError):
     """A source whose parts (the studio, the engine, cameras) cannot be loaded."""
 
 
@@ -44,7 +45,7 @@ class ReplaySource:
         from app.export.bvh import frame_indices
 
         if len(recording) == 0:
-            raise ValueError(f"{recording.path}: the recording has no frames to stream")
+            raise InputError(f"{recording.path}: the recording has no frames to stream")
         self.recording, self.fps, self.loop = recording, fps, loop
         self.indices = frame_indices(recording.times, fps)
         self.ended = False
@@ -168,16 +169,16 @@ def parse_source(args) -> tuple[str, str | None]:
     src = args.source or (["take"] if args.poses else ["studio"])
     kind, rest = src[0], src[1:]
     if kind not in KINDS:
-        raise ValueError(f"--source {kind!r}: expected one of {KINDS}")
+        raise InputError(f"--source {kind!r}: expected one of {KINDS}")
     if len(rest) > 1:
-        raise ValueError(f"--source {kind}: one argument at most, got {rest}")
+        raise InputError(f"--source {kind}: one argument at most, got {rest}")
     arg = rest[0] if rest else None
     if kind == "rig" and arg is None:
-        raise ValueError("--source rig: give the rig file (--source rig RIG.yaml)")
+        raise InputError("--source rig: give the rig file (--source rig RIG.yaml)")
     if kind == "take" and arg is None and not args.poses:
-        raise ValueError("--source take: give the take directory or --poses FILE")
+        raise InputError("--source take: give the take directory or --poses FILE")
     if kind == "studio" and arg is not None:
-        raise ValueError("--source studio takes no argument (use --rig for another rig)")
+        raise InputError("--source studio takes no argument (use --rig for another rig)")
     return kind, arg
 
 

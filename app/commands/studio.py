@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from mocap.errors import InputError
+
 DEFAULT_RIG = "configs/studio.yaml"
 
 
@@ -65,7 +67,7 @@ def run(args) -> int:
         print("kickcap studio: nothing to do; give --out, --sheet or --bench", file=sys.stderr)
         return 2
     if args.seconds <= 0:
-        raise ValueError(f"--seconds: expected a positive number, got {args.seconds}")
+        raise InputError(f"--seconds: expected a positive number, got {args.seconds}")
     try:
         studio, scene = _studio(args)
     except RuntimeError as err:  # no OpenGL / EGL here
@@ -106,7 +108,7 @@ def _studio(args):
 
     if args.variety is not None:
         if args.rig != DEFAULT_RIG or args.body or args.scene:
-            raise ValueError("--variety draws the rig, body and scene: leave out --rig, "
+            raise InputError("--variety draws the rig, body and scene: leave out --rig, "
                              "--body and --scene")
         v = draw(args.variety)
         rig, body, scene = v.rig, v.body, v.scene
@@ -136,7 +138,7 @@ def _sheet(studio, args) -> None:
 
     at = 2.0 if args.at is None else args.at
     if at < 0:
-        raise ValueError(f"--at: expected seconds >= 0, got {at}")
+        raise InputError(f"--at: expected seconds >= 0, got {at}")
     frame = int(round(at * studio.rig.fps))
     images = studio.render(frame)
     title = f"{studio.program_text}  t={frame / studio.rig.fps:.2f}s"

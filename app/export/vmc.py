@@ -32,6 +32,7 @@ from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 from scipy.spatial.transform import Rotation
 
+from mocap.errors import InputError
 from mocap.model import Pose
 from mocap.puppet import BONES, OneEuro, OneEuroParams, Retargeter, Skeleton
 
@@ -55,7 +56,7 @@ def parse_target(text: str) -> tuple[str, int]:
     except ValueError:
         number = -1
     if not 0 < number < 65536:
-        raise ValueError(f"--vmc {text!r}: expected HOST:PORT with a port in 1..65535")
+        raise InputError(f"--vmc {text!r}: expected HOST:PORT with a port in 1..65535")
     return host, number
 
 

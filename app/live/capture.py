@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import Rig
 
 
@@ -115,7 +116,7 @@ class CameraSet:
                  loop: bool = False) -> None:
         missing = [c.name for c in rig if c.device is None]
         if missing:
-            raise ValueError(f"rig: cameras {missing} have no 'device' field "
+            raise InputError(f"rig: cameras {missing} have no 'device' field "
                              f"(a cv2.VideoCapture index, URL or video file)")
         self.rig, self.clock, self.stale_after = rig, clock, stale_after
         self.grabbers = {}

@@ -53,6 +53,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import JOINTS, Pose, PoseWriter, Rig
 
 MEDIAPIPE_VERSION = "0.10.14"
@@ -93,7 +94,7 @@ def source_for(version: str = MEDIAPIPE_VERSION) -> str:
     return f"mediapipe-pose {version} (legacy solutions, complexity 1, per view + DLT)"
 
 
-class PeerError(ValueError):
+class PeerError(InputError):
     """A peer that cannot run here (its optional package is missing)."""
 
 

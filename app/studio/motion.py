@@ -24,6 +24,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from app.studio.skeleton import FACING_Y, Skeleton
+from mocap.errors import InputError
 
 DM_HIP_HEIGHT = 0.25 * (1.686184 + 1.639480 + 0.09 + 0.11)
 """DeepMimic humanoid standing: hip to knee, knee to ankle, ankle to sole (m)."""
@@ -40,7 +41,7 @@ ANGLE_SLOTS = {4: 20, 7: 29, 9: 34, 12: 43}
 QUAT_BONES = (0, 1, 2, 3, 5, 6, 8, 10, 11)
 
 
-class MotionError(ValueError):
+class MotionError(InputError):
     """A motion file or program that cannot be used; the message names it."""
 
 

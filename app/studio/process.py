@@ -15,6 +15,7 @@ from multiprocessing import shared_memory
 
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import Pose
 
 
@@ -65,7 +66,7 @@ class StudioProcess:
         self.rig = rig
         w, h = rig.cameras[0].size
         if any(c.size != (w, h) for c in rig):
-            raise ValueError("StudioProcess: every camera must have the same image size")
+            raise InputError("StudioProcess: every camera must have the same image size")
         self.shape = (2, len(rig), h, w, 3)
         self._shm = shared_memory.SharedMemory(create=True, size=int(np.prod(self.shape)))
         self._slots = np.ndarray(self.shape, dtype=np.uint8, buffer=self._shm.buf)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model import Camera
 
 NEAR, FAR = 0.05, 40.0
@@ -83,7 +84,7 @@ def build_canvas(camera: Camera, margin: int) -> Canvas:
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
     norm = camera.undistort(np.stack([u.ravel(), v.ravel()], axis=1))
     if not np.all(np.isfinite(norm)):
-        raise ValueError(f"camera '{camera.name}': field 'dist' cannot be inverted over the image")
+        raise InputError(f"camera '{camera.name}': field 'dist' cannot be inverted over the image")
     K = camera.K
     mx = K[0, 0] * norm[:, 0] + K[0, 1] * norm[:, 1] + K[0, 2]
     my = K[1, 1] * norm[:, 1] + K[1, 2]
@@ -91,7 +92,7 @@ def build_canvas(camera: Camera, margin: int) -> Canvas:
     oy = margin - int(np.floor(my.min()))
     size = (int(np.ceil(mx.max())) + ox + margin + 1, int(np.ceil(my.max())) + oy + margin + 1)
     if size[0] > 3 * w or size[1] > 3 * h:
-        raise ValueError(
+        raise InputError(
             f"camera '{camera.name}': field 'dist' spreads the image over {size} pixels "
             f"undistorted (more than 3x its size {w}x{h}); is the distortion right?"
         )

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 
+from mocap.errors import InputError
 from mocap.model import read_yaml
 
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "configs" / "scene.yaml"
@@ -22,7 +23,7 @@ RGB = tuple[float, float, float]
 """A colour as (r, g, b) floats in [0, 1], sRGB values used directly as albedo."""
 
 
-class SceneError(ValueError):
+class SceneError(InputError):
     """A scene file or override that does not describe a valid studio."""
 
 

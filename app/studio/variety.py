@@ -37,6 +37,7 @@ import yaml
 
 from app.studio.scene import DEFAULT_PATH as SCENE_PATH
 from app.studio.skeleton import HEEL_FRACTION, TOE_HEIGHT
+from mocap.errors import InputError
 from mocap.model import Body, Camera, Rig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -88,7 +89,7 @@ class Variety:
 def draw(number: int) -> Variety:
     """The draw ``number`` (an integer >= 0)."""
     if isinstance(number, bool) or not isinstance(number, int) or number < 0:
-        raise ValueError(f"--variety: expected an integer >= 0, got {number!r}")
+        raise InputError(f"--variety: expected an integer >= 0, got {number!r}")
     scene = yaml.safe_load(SCENE_PATH.read_text())
     if number == 0:
         return Variety(0, scene, Body.default(), Rig.load(STUDIO_RIG), {"look": "studio"})

@@ -22,6 +22,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
+
 DICTIONARIES = tuple(
     sorted(n for n in dir(cv2.aruco) if n.startswith("DICT_") and n.upper() == n)
 )
@@ -31,7 +33,7 @@ _PROBE = ("DICT_4X4_1000", "DICT_5X5_1000", "DICT_6X6_1000", "DICT_7X7_1000",
           "DICT_ARUCO_ORIGINAL", "DICT_APRILTAG_36h11")
 
 
-class BoardError(ValueError):
+class BoardError(InputError):
     """A board spec that is not valid, or images that do not show the board it names."""
 
 

@@ -16,9 +16,10 @@ from collections.abc import Mapping
 import numpy as np
 
 from mocap.calibration.board import Detection
+from mocap.errors import InputError
 
 
-class CalibrationError(ValueError):
+class CalibrationError(InputError):
     """Calibration input that cannot give a rig; the message names the camera(s)."""
 
 

@@ -26,6 +26,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from mocap.engine.workers import SegmentWorker, ViewWorker
+from mocap.errors import InputError
 from mocap.fusion import hull
 from mocap.model.body import Body
 from mocap.model.rig import Rig
@@ -101,7 +102,7 @@ class ViewAnalysis:
         for cam in self.rig:
             img = frames.get(cam.name)
             if img is not None and (img.dtype != np.uint8 or img.shape != (*cam.size[::-1], 3)):
-                raise ValueError(f"Engine: frame of camera '{cam.name}': expected a "
+                raise InputError(f"Engine: frame of camera '{cam.name}': expected a "
                                  f"({cam.size[1]}, {cam.size[0]}, 3) uint8 BGR image, got "
                                  f"{img.dtype} of shape {img.shape}")
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from mocap.engine.analysis import ViewAnalysis
 from mocap.engine.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
+from mocap.errors import InputError
 from mocap.fusion import consensus, hull, identity, legs, limbs, selection, trunk
 from mocap.fusion import hands as hands_mod
 from mocap.fusion.hands import HANDS
@@ -105,17 +106,17 @@ class Engine:
         self.params = params or EngineParams()
         missing = [c.name for c in rig if c.name not in backgrounds]
         if missing:
-            raise ValueError(f"Engine: no background image for cameras {missing}")
+            raise InputError(f"Engine: no background image for cameras {missing}")
         for cam in rig:
             bg = backgrounds[cam.name]
             if bg.shape[:2] != (cam.size[1], cam.size[0]):
-                raise ValueError(
+                raise InputError(
                     f"Engine: background of camera '{cam.name}' is {bg.shape[1]}x"
                     f"{bg.shape[0]}, the rig says size {cam.size[0]}x{cam.size[1]}"
                 )
         sides = rig.by_role("side")
         if len(sides) < 2:
-            raise ValueError("Engine: the rig needs at least two side cameras")
+            raise InputError("Engine: the rig needs at least two side cameras")
         tops = rig.by_role("top")
         self.top = tops[0] if tops else None
         self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,

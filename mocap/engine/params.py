@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from mocap.errors import InputError
+
 LIMB_METHODS = ("paper", "bones", "ik")
 TRUNK_METHODS = ("hull", "paper")
 
@@ -143,8 +145,8 @@ class EngineParams:
         for name, allowed in (("trunk", TRUNK_METHODS), ("limb_method", LIMB_METHODS)):
             value = getattr(self, name)
             if value not in allowed:
-                raise ValueError(f"EngineParams: field '{name}': expected one of "
+                raise InputError(f"EngineParams: field '{name}': expected one of "
                                  f"{allowed}, got {value!r}")
         if self.processes not in (1, 2):
-            raise ValueError(f"EngineParams: field 'processes': expected 1 or 2, "
+            raise InputError(f"EngineParams: field 'processes': expected 1 or 2, "
                              f"got {self.processes!r}")

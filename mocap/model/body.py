@@ -11,12 +11,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from mocap.errors import InputError
 from mocap.model.yamlfile import read_yaml
 
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "configs" / "body.yaml"
 
 
-class BodyError(ValueError):
+class BodyError(InputError):
     """A body file that does not describe a plausible person."""
 
 

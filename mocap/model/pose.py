@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap.errors import InputError
+
 JOINTS: tuple[str, ...] = (
     "head",
     "torso",
@@ -43,7 +45,7 @@ FORMAT = "kickcap.poses"
 VERSION = 1
 
 
-class PoseFormatError(ValueError):
+class PoseFormatError(InputError):
     """A pose recording that cannot be read; the message names the file and line."""
 
 

@@ -18,12 +18,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.model.geometry import closest_point_midpoint, dlt_points, reprojection_rms
 
 ROLES = ("side", "top")
 
 
-class RigError(ValueError):
+class RigError(InputError):
     """A rig file or rig definition that does not describe valid cameras."""
 
 
@@ -488,7 +489,7 @@ class Rig:
         """
         px = np.asarray(pixels, dtype=np.float64)
         if px.ndim != 3 or px.shape[0] != len(self.cameras) or px.shape[2] != 2:
-            raise ValueError(
+            raise InputError(
                 f"triangulate: expected pixels of shape ({len(self.cameras)}, N, 2), "
                 f"got {px.shape}"
             )

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mocap.errors import InputError
+
 
 @dataclass(frozen=True)
 class OneEuroParams:
@@ -44,9 +46,9 @@ class OneEuroParams:
         for name in ("min_cutoff", "d_cutoff", "reset_after"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"OneEuroParams: field '{name}': expected > 0, got {v!r}")
+                raise InputError(f"OneEuroParams: field '{name}': expected > 0, got {v!r}")
         if not (np.isfinite(self.beta) and self.beta >= 0):
-            raise ValueError(f"OneEuroParams: field 'beta': expected >= 0, got {self.beta!r}")
+            raise InputError(f"OneEuroParams: field 'beta': expected >= 0, got {self.beta!r}")
 
 
 def alpha(cutoff: np.ndarray | float, dt: np.ndarray | float) -> np.ndarray:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from mocap.errors import InputError
 from mocap.views.floor import PERSON, STEP, Verdict
 
 
@@ -76,7 +77,7 @@ class Background:
         Pixels the person covers in fewer than half the frames come out as background.
         """
         if len(frames) == 0:
-            raise ValueError("Background.learn: no frames to learn the background from")
+            raise InputError("Background.learn: no frames to learn the background from")
         return cls.from_plate(np.median(np.stack(frames), axis=0).astype(np.uint8))
 
     @property
@@ -282,10 +283,10 @@ def silhouette(
     """
     params = params or SilhouetteParams()
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
-        raise ValueError(f"silhouette: expected an (H, W, 3) uint8 BGR image, got "
+        raise InputError(f"silhouette: expected an (H, W, 3) uint8 BGR image, got "
                          f"{image.dtype} of shape {image.shape}")
     if image.shape[:2] != bg.image.shape[:2]:
-        raise ValueError(
+        raise InputError(
             f"silhouette: image of size {image.shape[1]}x{image.shape[0]} does not match "
             f"the background of size {bg.size[0]}x{bg.size[1]}"
         )
