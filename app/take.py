@@ -98,7 +98,8 @@ class TakeWriter:
             )
 
     def write(self, images: Mapping[str, np.ndarray], truth: Pose | None = None) -> None:
-        """Append one frame: {camera: (H, W, 3) uint8 BGR} for every camera of the rig."""
+        """Append one frame: {camera: (H, W, 3) uint8 BGR} for every camera of the rig,
+        and its truth (None: nobody in view, written as a gap)."""
         for cam in self.rig:
             img = images[cam.name]
             self._check(cam.name, img, f"frame {self.frames}")
@@ -107,8 +108,11 @@ class TakeWriter:
                 _imwrite(self.dir / "frames" / cam.name / name, img)
             else:
                 self._videos[cam.name].write(img)
-        if self._truth is not None and truth is not None:
-            self._truth.write(truth)
+        if self._truth is not None:
+            if truth is None:  # nobody in view: the truth line says so
+                self._truth.write_gap(self.frames, self.frames / self.rig.fps, "out of view")
+            else:
+                self._truth.write(truth)
         self.frames += 1
 
     def close(self) -> None:

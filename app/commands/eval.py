@@ -1,4 +1,9 @@
-"""``kickcap eval TAKE_DIR [--poses poses.jsonl] [--json]``: accuracy against truth.jsonl."""
+"""``kickcap eval TAKE_DIR [--poses poses.jsonl] [--json]``: accuracy against truth.jsonl.
+
+``kickcap eval --truth R.truth.jsonl --poses R.jsonl``: a recording against a truth
+recording, frame for frame (what ``kickcap play --studio --record R.jsonl`` writes);
+only the frames where the truth has the person in view count.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +21,8 @@ from mocap.model import J as JI
 
 def register(sub) -> None:
     p = sub.add_parser("eval", help="compare estimated poses with a take's truth.jsonl")
-    p.add_argument("take", help="take directory with truth.jsonl")
+    p.add_argument("take", nargs="?", help="take directory with truth.jsonl")
+    p.add_argument("--truth", help="a truth recording instead of a take (with --poses)")
     p.add_argument("--poses", help="a recording to evaluate (default: run the engine now)")
     p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
@@ -43,16 +49,26 @@ def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False,
         est = np.stack(est)
     else:
         est, lost = poses.positions[:frames], None
-    gt = truth.positions[: len(est)]
+    result = {"take": str(take.dir), **score(est, truth.positions, body),
+              "lost_frames": lost,
+              "limbs": limbs if poses is None else (poses.header.get("limbs") or "recording")}
+    return result
+
+
+def score(est: np.ndarray, gt: np.ndarray, body) -> dict:
+    """Per-landmark errors of ``est`` (F, 14, 3) against ``gt``, frame for frame, over
+    the frames where the truth has anyone in view; the elbows and knees also against
+    analytic IK from the same hands, feet and trunk."""
+    gt = gt[: len(est)]
     est = est[: len(gt)]
+    in_view = np.isfinite(gt).all(axis=2).any(axis=1)
+    est, gt = est[in_view], gt[in_view]
     err = landmark_errors(est, gt)
     ik = np.stack([ik_limbs(p, body) for p in est])
     ik_err = 1000 * np.linalg.norm(ik - gt[:, [JI[c[0]] for c in LIMB_CHAINS]], axis=2)
-    result = {
-        "take": str(take.dir),
+    return {
         "frames": int(len(est)),
-        "lost_frames": lost,
-        "limbs": limbs if poses is None else (poses.header.get("limbs") or "recording"),
+        "frames_out_of_view": int((~in_view).sum()),
         "landmarks": summarize(err),
         "limbs_vs_ik": {
             c[0]: {
@@ -62,7 +78,6 @@ def evaluate(take, body, poses=None, limbs="paper", frames=None, progress=False,
             for k, c in enumerate(LIMB_CHAINS)
         },
     }
-    return result
 
 
 def _med(e):
@@ -72,16 +87,33 @@ def _med(e):
 
 def run(args) -> int:
     from app.take import Take
+    from mocap.model import Body
 
-    take = Take.open(args.take)
-    body = choose_body(take, args.body)
-    poses = Recording.load(args.poses) if args.poses else None
-    result = evaluate(take, body, poses, args.limbs, args.frames, progress=not args.json,
-                      processes=args.processes)
+    if args.truth:
+        if not args.poses:
+            raise InputError("--truth: give the recording to score with --poses")
+        truth, poses = Recording.load(args.truth), Recording.load(args.poses)
+        body = Body.load(args.body) if args.body else Body.default()
+        est = poses.positions[: args.frames]
+        result = {"truth": args.truth, "poses": args.poses,
+                  **score(est, truth.positions, body)}
+        where = args.truth
+    elif args.take:
+        take = Take.open(args.take)
+        body = choose_body(take, args.body)
+        poses = Recording.load(args.poses) if args.poses else None
+        result = evaluate(take, body, poses, args.limbs, args.frames, progress=not args.json,
+                          processes=args.processes)
+        where = args.take
+    else:
+        raise InputError("eval: give a take directory, or --truth and --poses")
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
-    print(f"{args.take}: {result['frames']} frames, limbs: {result['limbs']}")
+    print(f"{where}: {result['frames']} frames in view"
+          + (f" ({result['frames_out_of_view']} out of view left out)"
+             if result["frames_out_of_view"] else "")
+          + (f", limbs: {result['limbs']}" if "limbs" in result else ""))
     print(f"{'landmark':12s} {'mean':>7s} {'median':>7s} {'p95':>7s} {'<50mm':>6s} "
           f"{'<100mm':>6s} {'estim.':>6s}")
     for name in JOINTS:

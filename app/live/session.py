@@ -3,7 +3,10 @@
 The stages (see :mod:`app.live.loop` for the order and hooks):
 
 - capture: a source's frames for the frame slot (the studio renders exactly that
-  slot, so a dropped slot is skipped there too; live cameras hand over their newest);
+  slot, so a dropped slot is skipped there too; live cameras hand over their newest),
+  checked by an optional :class:`~app.live.monitor.CameraMonitor` (a camera's frame
+  that is missing, frozen, corrupt or from a camera that moved is left out, a relit
+  one scaled back; each fault is said once on the HUD);
 - engine: :class:`mocap.engine.engine.Engine` -> Pose (it sees only images and the rig);
 - physics: :class:`physics.world.World` steps 16 x 240 Hz with the avatar on the pose;
 - render: the pitch picture with a HUD and a strip of the camera views with their
@@ -35,20 +38,24 @@ class SessionLog:
     events: list[dict] = field(default_factory=list)
     lost: int = 0
     stopped_cameras: set = field(default_factory=set)
+    messages: list[str] = field(default_factory=list)
     best_picture: np.ndarray | None = None
     last_picture: np.ndarray | None = None
 
 
-def camera_strip(frames: dict, records: dict, width: int, columns: int = 3) -> np.ndarray:
+def camera_strip(frames: dict, records: dict, width: int, columns: int = 3,
+                 status: dict | None = None) -> np.ndarray:
     """The camera views in a grid ``width`` pixels wide, each drawn small with its
-    silhouette contour and features (drawn at the tile's scale: cheap)."""
+    silhouette contour and features (drawn at the tile's scale: cheap); a camera
+    without a frame says why (``status``: camera -> word, default "no frame")."""
     tw = width // columns
     tiles = []
     for name, img in frames.items():
         if img is None:
             th = int(round(tw * 3 / 4))
             tile = np.zeros((th, tw, 3), np.uint8)
-            cv2.putText(tile, f"{name}: no frame", (6, th // 2), cv2.FONT_HERSHEY_SIMPLEX,
+            why = (status or {}).get(name) or "no frame"
+            cv2.putText(tile, f"{name}: {why}", (6, th // 2), cv2.FONT_HERSHEY_SIMPLEX,
                         0.45, (0, 0, 255), 1)
         else:
             scale = tw / img.shape[1]
@@ -89,13 +96,17 @@ class Session:
         renderer: a scene renderer with ``render(state) -> BGR image`` (or None: no
             pictures). truth: optional ``() -> Pose`` of the frame just captured (the
             studio's ground truth, for scoring only; the engine never sees it).
-        sinks: called with ``(picture, pose)`` after each rendered frame.
+        sinks: called with ``(picture, pose)`` after each rendered frame (the pose's
+            ``frame`` is the slot's index).
+        monitor: an :class:`~app.live.monitor.CameraMonitor` checking every frame
+            before the engine sees it (None: every frame goes to the engine).
     """
 
     def __init__(self, loop_factory: Callable[..., Loop], source, engine: Engine, world,
-                 renderer=None, truth=None, sinks=(), fps: int = 15) -> None:
+                 renderer=None, truth=None, sinks=(), fps: int = 15, monitor=None) -> None:
         self.source, self.engine, self.world = source, engine, world
         self.renderer, self.truth, self.sinks = renderer, truth, list(sinks)
+        self.monitor = monitor
         self.log = SessionLog()
         self._last_kick_speed = None
         self._best_kick_speed = -1.0
@@ -109,12 +120,20 @@ class Session:
         frames = self.source(state.index)
         if self.truth is not None:
             self.log.truths.append(self.truth())
+        if self.monitor is not None:
+            frames = self.monitor(frames, state.t)
+            self.log.messages.extend(self.monitor.new_messages())
         return frames
 
     def _engine(self, state) -> None:
-        state.pose = self.engine.process(state.frames, t=state.t)
-        self.log.poses.append(state.pose)
-        self.log.lost += self.engine.diagnostics.lost
+        pose = self.engine.process(state.frames, t=state.t)
+        pose.frame = state.index
+        state.pose = pose
+        self.log.poses.append(pose)
+        lost = self.engine.diagnostics.lost
+        self.log.lost += lost
+        if self.monitor is not None:
+            self.monitor.person(not lost and bool(pose.known.any()), state.t)
 
     def _physics(self, state) -> None:
         events = self.world.step_frame(state.pose)
@@ -131,7 +150,10 @@ class Session:
         if self.renderer is None:
             return
         pic = self.renderer.render(self.world.state())
-        strip = camera_strip(state.frames, self.engine.diagnostics.records, pic.shape[1])
+        status = ({n: self.monitor.status(n) for n in state.frames}
+                  if self.monitor is not None else None)
+        strip = camera_strip(state.frames, self.engine.diagnostics.records, pic.shape[1],
+                             status=status)
         stats = self.loop.stats
         fps = stats.frames / max(state.t, 1e-9) if state.t > 0 else float("nan")
         stage = "  ".join(f"{k} {np.mean(v[-15:]):.0f}" for k, v in stats.stage_ms.items() if v)
@@ -143,7 +165,7 @@ class Session:
             + (f"{self._last_kick_speed:.1f} m/s" if self._last_kick_speed else "-")
             + f"   ball {np.linalg.norm(ball.velocity):.1f} m/s",
         ]
-        hud(pic, lines)
+        hud(pic, lines + self.log.messages[-3:])
         state.picture = np.vstack([pic, strip])
         self.log.last_picture = state.picture
         speed = float(np.linalg.norm(ball.velocity))

@@ -123,6 +123,18 @@ class Studio:
         self.truth = Pose(landmarks, np.ones(len(JOINTS)), t=t, frame=frame)
         return dict(zip(self.rig.names, images, strict=True))
 
+    def render_empty(self, frame: int) -> dict[str, np.ndarray]:
+        """Frame ``frame`` of the room with nobody in it: the plates with that frame's
+        sensor noise (the person stepped out of every view). ``truth`` becomes None."""
+        if frame < 0:
+            raise ValueError(f"studio: frame must be >= 0, got {frame}")
+        images = [p.copy() for p in self.renderer.plates]
+        self._respond(images)
+        if self.noise is not None:
+            self.noise.apply(images, frame)
+        self.frame, self.t, self.truth, self._bones = frame, frame / self.rig.fps, None, None
+        return dict(zip(self.rig.names, images, strict=True))
+
     def pose_at(self, t: float) -> Pose:
         """The ground-truth landmarks at ``t`` seconds, without rendering (its frame
         index is ``round(t * fps)``)."""

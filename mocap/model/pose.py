@@ -162,6 +162,14 @@ class PoseWriter:
         self._f.flush()
         self.frames += 1
 
+    def write_gap(self, frame: int, t: float, why: str = "dropped") -> None:
+        """An explicit gap: frame ``frame`` has no pose (every landmark null) and says
+        why in its ``gap`` field (``"dropped"``: the loop had no time for that slot)."""
+        obj = {**Pose.empty(t, frame).to_json(), "gap": why}
+        self._f.write(json.dumps(obj, separators=(",", ":")) + "\n")
+        self._f.flush()
+        self.frames += 1
+
     def close(self) -> None:
         if not self._f.closed:
             self._f.close()
