@@ -196,3 +196,24 @@ def test_turn_map_is_the_turned_camera_exactly():
         iu, iv = int(round(u)), int(round(v))
         src = np.array([mx[iv, iu], my[iv, iu]])
         assert np.linalg.norm(src - want) < 1.5
+
+
+def test_a_session_is_scored_per_fault_and_by_when_the_person_is_found_again():
+    from app.live.faults import Fault, score_session
+    from mocap.model import J
+
+    slots = 60
+    truth = np.zeros((slots, 14, 3))
+    truth[20:30] = np.nan  # out of view from 20 to 29
+    est = truth + 0.01
+    est[30:33] = np.nan  # not found for three frames after coming back
+    est[40, J["torso"]] += 0.5  # one frame off by half a metre, during a freeze
+    faults = [Fault("leave", None, 20 / 15, 10 / 15), Fault("freeze", "h1", 39.5 / 15, 2 / 15)]
+    s = score_session(est, truth, 15.0, faults)
+    assert s["reacquire"] == [{"t": 2.0, "frames": 3}] and s["reacquire_frames_max"] == 3
+    assert s["during"]["leave"]["frames"] == 0
+    off = [np.linalg.norm([0.51] * 3), np.linalg.norm([0.01] * 3)]
+    assert s["during"]["freeze"] == {"frames": 2, "found": 0.5,
+                                     "torso_median_mm": round(1000 * float(np.median(off)), 1)}
+    assert s["during"]["none"]["frames"] == 48 and s["during"]["none"]["found"] == round(45 / 48, 3)
+    assert s["torso_error_mm"]["estimated"] == round(47 / 50, 3)

@@ -8,17 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from physics.config import PhysicsConfig
+from physics.golden import load_expectation
 from physics.replay import replay_file
 
 FOLDER = Path(__file__).resolve().parent.parent / "assets" / "recordings"
 EXPECTS = sorted(FOLDER.glob("*.expect.yaml"))
-TOP = {"recording", "ball", "expect"}
-KEYS = {"kicks", "kick", "goal", "out", "ball_moved_less_than", "ball_moved_more_than",
-        "glitches_at_most"}
-KICK_KEYS = {"frame", "bone", "foot_speed", "exit_speed"}
 
 
 def within(value, bounds, what):
@@ -27,22 +23,20 @@ def within(value, bounds, what):
 
 
 def test_there_are_golden_recordings():
-    assert len({yaml.safe_load(p.read_text())["recording"] for p in EXPECTS}) >= 2
+    assert len({load_expectation(p).recording for p in EXPECTS}) >= 2
 
 
 @pytest.mark.parametrize("path", EXPECTS, ids=[p.name for p in EXPECTS])
 def test_golden(path):
-    spec = yaml.safe_load(path.read_text())
-    assert set(spec) <= TOP and set(spec["expect"]) <= KEYS, f"{path.name}: unknown keys"
-    exp = spec["expect"]
-    res = replay_file(FOLDER / spec["recording"], ball=spec.get("ball"))
+    spec = load_expectation(path)  # unknown keys and malformed bounds are errors there
+    exp = spec.expect
+    res = replay_file(spec.recording, ball=spec.ball)
     s = res.to_json()["summary"]
     kicks = res.kicks()
     if "kicks" in exp:
         assert len(kicks) == exp["kicks"], [e.to_json() for e in res.events]
     if "kick" in exp:
         k, want = kicks[0], exp["kick"]
-        assert set(want) <= KICK_KEYS, f"{path.name}: unknown kick keys"
         if "frame" in want:
             within(k.t * 15.0, want["frame"], "kick frame")
         if "bone" in want:
@@ -57,7 +51,7 @@ def test_golden(path):
     if "out" in exp:
         lines = [e.data["line"] for e in res.events if e.type == "out"]
         assert (lines[0] if lines else False) == exp["out"]
-    start = np.array(spec.get("ball") or PhysicsConfig.default().ball.rest)
+    start = np.array(spec.ball or PhysicsConfig.default().ball.rest)
     moved = float(np.linalg.norm(np.array(s["final_ball"][:2]) - start))
     if "ball_moved_less_than" in exp:
         assert moved < exp["ball_moved_less_than"]

@@ -63,6 +63,9 @@ def register(sub) -> None:
     p.add_argument("--video", help="write what is shown to this mp4")
     p.add_argument("--window", action="store_true", help="show a window")
     p.add_argument("--loop-files", action="store_true", help="restart video-file devices")
+    p.add_argument("--processes", type=int, default=2, choices=(1, 2),
+                   help="2: part of the per-camera analysis in a child process, both cores "
+                        "for the engine (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
 
@@ -83,7 +86,7 @@ def run(args) -> int:
 def _play_cameras(args) -> int:
     from app.live.capture import CameraSet, capture_plates, load_plates
     from app.live.loop import RealClock
-    from mocap.engine import Engine
+    from mocap.engine import Engine, EngineParams
     from mocap.model import Body, Rig
 
     rig = Rig.load(args.rig)
@@ -107,7 +110,7 @@ def _play_cameras(args) -> int:
         def skew():
             return cameras.skew_ms[-1] if cameras.skew_ms else float("nan")
 
-        with Engine(rig, body, plates) as engine:
+        with Engine(rig, body, plates, EngineParams(processes=args.processes)) as engine:
             summary = _session(args, rig, body, plates, source, engine,
                                until=lambda: cameras.ended, skew=skew)
     finally:
@@ -122,7 +125,7 @@ def _play_cameras(args) -> int:
 def _play_studio(args) -> int:
     from app.live import footage
     from app.live.faults import FaultyCameras, away, parse_faults, plan_faults
-    from mocap.engine import Engine
+    from mocap.engine import Engine, EngineParams
     from mocap.model import Body, Rig
 
     kinds = parse_faults(args.faults)
@@ -137,13 +140,15 @@ def _play_studio(args) -> int:
     with footage.TakePlayer(take) as player:
         source = FaultyCameras(player, rig, faults, args.seed)
         plates = player.backgrounds()  # the empty room, as `play` captures it
-        with Engine(rig, body, plates) as engine:
+        with Engine(rig, body, plates, EngineParams(processes=args.processes)) as engine:
             summary = _session(args, rig, body, plates, source, engine, seconds=seconds,
-                               truth=lambda: source.truth, truth_of=source.truth_of)
+                               truth_of=source.truth_of)
     summary["footage"] = str(take)
     summary["injected"] = [f.to_json() for f in faults]
-    summary["missed"] = [f.to_json() for f in faults
-                         if not _detected(f, summary["faults"], rig.fps)]
+    # a fault whose every frame fell in slots the loop dropped never reached anyone
+    summary["undelivered"] = [f.to_json() for f in faults if f not in source.delivered]
+    summary["missed"] = [f.to_json() for f in faults if f in source.delivered
+                         and not _detected(f, summary["faults"], rig.fps)]
     _report(args, summary)
     return 0
 
@@ -158,7 +163,7 @@ def _detected(fault, reported: list[dict], fps: float) -> bool:
 
 
 def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
-             truth=None, truth_of=None, skew=None) -> dict:
+             truth_of=None, skew=None) -> dict:
     """Run the session on the real-time clock; returns its summary."""
     import cv2
 
@@ -181,6 +186,10 @@ def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
 
         window = Window("kickcap play")
     memory = {"first_minute": None}
+    slots = int(round(seconds * rig.fps)) if seconds else None
+    # the poses, for scoring against the studio's truth at the end (allocated once)
+    est = (np.full((slots, 14, 3), np.nan, np.float32)
+           if truth_of is not None and slots else None)
     monitor = CameraMonitor(rig, plates)
     log_said = 0
 
@@ -188,6 +197,8 @@ def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
         nonlocal log_said
         if recorder is not None:
             recorder.write(pose)
+        if est is not None and pose.frame < len(est):
+            est[pose.frame] = pose.positions
         for line in session.log.messages[log_said:]:
             if not args.json:
                 print(line)
@@ -207,8 +218,7 @@ def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
     clock = RealClock()
     session = Session(lambda fps, **st: Loop(fps, clock, **st), source, engine, world,
                       renderer, sinks=[sink], fps=rig.fps, monitor=monitor,
-                      truth=truth)
-    slots = int(round(seconds * rig.fps)) if seconds else None
+                      keep_poses=False)
 
     def stop():
         return (window is not None and window.closed) or (until is not None and until())
@@ -236,48 +246,17 @@ def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
         "rss_mb_end": rss_mb(),
         "recording_lines": recorder.lines if recorder is not None else None,
     }
-    if truth is not None:
-        summary.update(_against_truth(log, rig.fps, getattr(source, "faults", [])))
+    if est is not None:
+        from app.live.faults import score_session
+
+        gt = np.full(est.shape, np.nan)
+        for k in range(len(gt)):
+            t = truth_of(k)
+            if t is not None:
+                gt[k] = t.positions
+        summary.update(score_session(est.astype(np.float64), gt, rig.fps,
+                                     getattr(source, "faults", [])))
     return summary
-
-
-def _against_truth(log, fps: float, faults) -> dict:
-    """The studio's truth (scoring only): how many frames after each time the person
-    came back into view the engine had them again (torso within 0.2 m), and the
-    torso's error while they were in view."""
-    poses = {p.frame: p for p in log.poses}
-    truths = {p.frame: t for p, t in zip(log.poses, log.truths, strict=False)}
-    last = max(poses) if poses else -1
-
-    def found(k):
-        p, t = poses.get(k), truths.get(k)
-        return (p is not None and t is not None and bool(np.isfinite(p["torso"]).all())
-                and float(np.linalg.norm(p["torso"] - t["torso"])) < 0.2)
-
-    back = []
-    for f in faults:
-        if f.type != "leave":
-            continue
-        first = int(math.ceil((f.t + f.length) * fps))
-        if first > last:
-            continue
-        k = next((k for k in range(first, last + 1) if found(k)), None)
-        back.append({"t": round(first / fps, 2),
-                     "frames": None if k is None else k - first})
-    torso = [float(np.linalg.norm(p["torso"] - truths[k]["torso"]))
-             for k, p in poses.items() if truths.get(k) is not None
-             and np.isfinite(p["torso"]).all()]
-    in_view = sum(t is not None for t in truths.values())
-    frames = [b["frames"] for b in back]
-    return {
-        "reacquire": back,
-        "reacquire_frames_max": (None if not frames or None in frames else max(frames)),
-        "torso_error_mm": {
-            "median": round(1000 * float(np.median(torso)), 1) if torso else None,
-            "p95": round(1000 * float(np.percentile(torso, 95)), 1) if torso else None,
-            "estimated": round(len(torso) / in_view, 3) if in_view else None,
-        },
-    }
 
 
 class SlotRecorder:
@@ -365,7 +344,8 @@ def _report(args, s: dict) -> None:
         print(f"  camera skew median {s['camera_skew_ms']['median']:.0f} ms, "
               f"p95 {s['camera_skew_ms']['p95']:.0f} ms")
     print(f"  faults reported: {len(s['faults'])}" + (
-        f" (injected {len(s['injected'])}, not reported {len(s['missed'])})"
+        f" (injected {len(s['injected'])}, not reported {len(s['missed'])}, in dropped "
+        f"slots only {len(s['undelivered'])})"
         if "injected" in s else ""))
     if "reacquire_frames_max" in s:
         print(f"  person found again after leaving: {s['reacquire_frames_max']} frames at "

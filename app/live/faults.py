@@ -177,7 +177,7 @@ class FaultyCameras:
         rig: its cameras. faults: from :func:`plan_faults`. seed: the noise frames'.
 
     ``truth`` is the source's truth for the frame just delivered (None while nobody is
-    in view).
+    in view); ``delivered`` the faults that reached at least one delivered frame.
     """
 
     def __init__(self, source, rig, faults: list[Fault], seed: int = 0) -> None:
@@ -188,6 +188,7 @@ class FaultyCameras:
         self._maps = {f: turn_map(rig[f.camera], f.amount) for f in self.faults
                       if f.type == "bump"}
         self._luts: dict[int, np.ndarray] = {}
+        self.delivered: set[Fault] = set()
 
     @property
     def truth(self):
@@ -205,6 +206,7 @@ class FaultyCameras:
     def __call__(self, index: int) -> dict[str, np.ndarray | None]:
         t = index / self.fps
         now = [f for f in self.faults if f.active(t)]
+        self.delivered.update(now)
         frames: dict[str, np.ndarray | None] = dict(self.source(index))
         for f in now:
             if f.type == "bump":
@@ -231,3 +233,64 @@ class FaultyCameras:
                 else:
                     frames[name] = self._rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
         return frames
+
+
+def score_session(est: np.ndarray, truth: np.ndarray, fps: float, faults: list[Fault],
+                  found_within: float = 0.2) -> dict:
+    """A session against the studio's truth (scoring only; the engine never sees it).
+
+    Args:
+        est, truth: (slots, 14, 3) metres, NaN where unknown (truth: nobody in view;
+            est: a dropped slot or nothing seen).
+        faults: what was injected.
+    Returns:
+        ``reacquire``: for each time the person came back into view, how many frames
+        passed before the engine had them again (torso within ``found_within``);
+        ``reacquire_frames_max``; ``torso_error_mm`` over the frames in view; and
+        ``during``: per fault type (and ``none``: no fault under way), the frames in
+        view, the share with the torso found and its median error.
+    """
+    from mocap.model import J
+
+    torso = np.linalg.norm(est[:, J["torso"]] - truth[:, J["torso"]], axis=1)  # NaN: unknown
+    in_view = np.isfinite(truth[:, J["torso"]]).all(axis=1)
+    found = np.nan_to_num(torso, nan=np.inf) < found_within
+    slots = len(est)
+    back = []
+    for f in faults:
+        if f.type != "leave":
+            continue
+        first = int(math.ceil((f.t + f.length) * fps - 1e-9))
+        if first >= slots:
+            continue
+        hit = np.flatnonzero(found[first:])
+        back.append({"t": round(first / fps, 2),
+                     "frames": int(hit[0]) if hit.size else None})
+    frames = [b["frames"] for b in back]
+    times = np.arange(slots) / fps
+    active = {}
+    for f in faults:
+        on = (times >= f.t) & (times < f.t + f.length)
+        active[f.type] = active.get(f.type, np.zeros(slots, bool)) | on
+    active["none"] = ~np.any(list(active.values()), axis=0) if active else np.ones(slots, bool)
+
+    def stats(mask) -> dict:
+        m = mask & in_view
+        ok = m & np.isfinite(torso)
+        return {"frames": int(m.sum()),
+                "found": round(float(found[m].mean()), 3) if m.any() else None,
+                "torso_median_mm": round(1000 * float(np.median(torso[ok])), 1)
+                if ok.any() else None}
+
+    seen = in_view & np.isfinite(torso)
+    return {
+        "reacquire": back,
+        "reacquire_frames_max": None if not frames or None in frames else max(frames),
+        "torso_error_mm": {
+            "median": round(1000 * float(np.median(torso[seen])), 1) if seen.any() else None,
+            "p95": round(1000 * float(np.percentile(torso[seen], 95)), 1)
+            if seen.any() else None,
+            "estimated": round(float(seen.sum() / in_view.sum()), 3) if in_view.any() else None,
+        },
+        "during": {k: stats(v) for k, v in active.items()},
+    }

@@ -100,13 +100,17 @@ class Session:
             ``frame`` is the slot's index).
         monitor: an :class:`~app.live.monitor.CameraMonitor` checking every frame
             before the engine sees it (None: every frame goes to the engine).
+        keep_poses: keep every pose (and truth) in ``log`` (a demo scores them at the
+            end); a long live session writes them out through a sink instead, so its
+            memory does not grow.
     """
 
     def __init__(self, loop_factory: Callable[..., Loop], source, engine: Engine, world,
-                 renderer=None, truth=None, sinks=(), fps: int = 15, monitor=None) -> None:
+                 renderer=None, truth=None, sinks=(), fps: int = 15, monitor=None,
+                 keep_poses: bool = True) -> None:
         self.source, self.engine, self.world = source, engine, world
         self.renderer, self.truth, self.sinks = renderer, truth, list(sinks)
-        self.monitor = monitor
+        self.monitor, self.keep_poses = monitor, keep_poses
         self.log = SessionLog()
         self._last_kick_speed = None
         self._best_kick_speed = -1.0
@@ -118,7 +122,7 @@ class Session:
 
     def _capture(self, state):
         frames = self.source(state.index)
-        if self.truth is not None:
+        if self.truth is not None and self.keep_poses:
             self.log.truths.append(self.truth())
         if self.monitor is not None:
             frames = self.monitor(frames, state.t)
@@ -129,7 +133,8 @@ class Session:
         pose = self.engine.process(state.frames, t=state.t)
         pose.frame = state.index
         state.pose = pose
-        self.log.poses.append(pose)
+        if self.keep_poses:
+            self.log.poses.append(pose)
         lost = self.engine.diagnostics.lost
         self.log.lost += lost
         if self.monitor is not None:

@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from mocap.errors import InputError
+from mocap.model.yamlfile import read_yaml
 
 DICTIONARIES = tuple(
     sorted(n for n in dir(cv2.aruco) if n.startswith("DICT_") and n.upper() == n)
@@ -89,17 +90,8 @@ class BoardSpec:
 
     @classmethod
     def load(cls, path: str | Path) -> BoardSpec:
-        import yaml
-
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as err:
-            raise BoardError(f"{path}: cannot read board spec ({err.strerror})") from None
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as err:
-            raise BoardError(f"{path}: not valid YAML: {err}") from None
+        data = read_yaml(path, BoardError, "board spec")
         return cls.from_dict(data, source=str(path))
 
     def to_dict(self) -> dict:

@@ -22,6 +22,10 @@ from mocap.errors import InputError
 from mocap.model.geometry import closest_point_midpoint, dlt_points, reprojection_rms
 
 ROLES = ("side", "top")
+RAY_MEMO = 2_000
+"""Rays a camera remembers (by pixel) before it forgets them all: a frame asks for the
+same pixels several times; a long session must not grow (20 000 held some 40 MB over
+seven cameras). A remembered ray is the one computed afresh, so this changes no pose."""
 
 
 class RigError(InputError):
@@ -218,8 +222,9 @@ class Camera:
         R = self.R
         if R.shape != (3, 3):
             raise RigError(f"{where('R')}: expected shape (3, 3), got {R.shape}")
-        ortho = np.abs(R @ R.T - np.eye(3)).max()
-        if ortho > 1e-6 or np.linalg.det(R) < 0:
+        with np.errstate(over="ignore", invalid="ignore"):  # huge entries: not a rotation
+            ortho = np.abs(R @ R.T - np.eye(3)).max()
+        if not ortho <= 1e-6 or np.linalg.det(R) < 0:
             raise RigError(
                 f"{where('R')}: expected a rotation matrix (R @ R.T = I within 1e-6, "
                 f"det = +1); got max |R R^T - I| = {ortho:.3g}, det = {np.linalg.det(R):.4f}"
@@ -312,7 +317,7 @@ class Camera:
         new = [i for i, k in enumerate(keys) if k not in memo]
         fresh = {}
         if new:
-            if len(memo) > 20_000:
+            if len(memo) > RAY_MEMO:
                 memo.clear()
             for i, row in zip(new, self._directions(px[new]), strict=True):
                 fresh[i] = row

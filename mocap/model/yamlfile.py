@@ -15,5 +15,7 @@ def read_yaml(path: str | Path, error: type[Exception], what: str):
         return yaml.safe_load(path.read_text())
     except OSError as err:
         raise error(f"{path}: cannot read {what} ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a text file (expected {what} in YAML)") from None
     except yaml.YAMLError as err:
         raise error(f"{path}: not valid YAML: {err}") from None
