@@ -140,6 +140,21 @@ def test_rays_remembered_are_the_rays_computed():
     assert np.abs(back - px[:7]).max() < 1e-6
 
 
+def test_a_full_memory_of_rays_is_forgotten_between_calls_never_within_one():
+    # a ten-minute live session crashed with a KeyError when the memory was cleared
+    # between looking up a batch's pixels and reading them back
+    from mocap.model.rig import RAY_MEMO
+
+    rng = np.random.default_rng(6)
+    cam = random_rig(rng, n=1, distort=True).cameras[0]
+    seen = rng.uniform([0, 0], [639, 479], size=(RAY_MEMO + 5, 2))
+    cam.ray(seen)  # the memory is now over full
+    mixed = np.concatenate([seen[:10], rng.uniform([0, 0], [639, 479], size=(10, 2))])
+    d = cam.ray(mixed)[1]
+    np.testing.assert_array_equal(d, np.stack([cam._directions(p[None])[0] for p in mixed]))
+    assert len(cam._rays) == 20
+
+
 def test_midpoint_of_skew_lines():
     o1, d1 = np.array([[0, 0, 0.0]]), np.array([[1, 0, 0.0]])
     o2, d2 = np.array([[0, 0, 1.0]]), np.array([[0, 1, 0.0]])

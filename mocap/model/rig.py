@@ -314,11 +314,11 @@ class Camera:
         px = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
         keys = list(map(tuple, px.tolist()))
         memo = self._rays
+        if len(memo) > RAY_MEMO:  # forget before looking up, never between
+            memo.clear()
         new = [i for i, k in enumerate(keys) if k not in memo]
         fresh = {}
         if new:
-            if len(memo) > RAY_MEMO:
-                memo.clear()
             for i, row in zip(new, self._directions(px[new]), strict=True):
                 fresh[i] = row
                 if np.all(np.isfinite(row)):
