@@ -130,6 +130,7 @@ class Engine:
         self.facing = self.arc_direction.copy()
         self.identity = identity.IdentityCheck(self.params.identity_frames)
         self.missed = 0
+        self.unseen = 0  # frames in a row with nobody in two side views
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.diagnostics = Diagnostics()
@@ -293,7 +294,13 @@ class Engine:
         if len(side_found) < 2:
             diag.lost = True
             self.reset()
+            self.unseen += 1
             return pos, conf
+        if self.unseen >= prm.facing_reset_after:
+            # nobody in view for a while: the facing from before is stale; the person
+            # is taken to come back facing the arc, as they stood in the initial pose
+            self.facing = self.arc_direction.copy()
+        self.unseen = 0
         found = [c.name for c in rig if c.name in records and records[c.name].found]
         prev = self.previous
         top_rec = records.get(self.top.name) if self.top is not None else None

@@ -26,6 +26,9 @@ class EngineParams:
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
         lost_after: frames without a head estimate before tracking is declared lost.
+        facing_reset_after: frames with nobody in view after which the facing from
+            before is forgotten: the person is taken to come back facing the arc, as in
+            the initial pose (a shorter gap keeps it).
         threads: threads for the per-camera analysis (1: all in the calling thread;
             measured: no faster, the interpreter lock binds the analysis); not used
             with ``processes=2``.
@@ -114,6 +117,7 @@ class EngineParams:
     hand_rule_width: float = 1.0
     max_stereo_error: float = 12.0
     lost_after: int = 3
+    facing_reset_after: int = 15
     threads: int = 2
     processes: int = 1
     round_below: float = 1.25
