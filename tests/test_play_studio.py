@@ -42,7 +42,10 @@ def session(cache, tmp_path_factory):
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         assert main([*ARGS, "--record", str(out), "--json"]) == 0
-    return json.loads(buf.getvalue().strip().splitlines()[-1]), out
+    def strict(name):  # the summary is strict JSON: no NaN, no Infinity
+        raise AssertionError(f"the summary holds {name}")
+
+    return json.loads(buf.getvalue().strip().splitlines()[-1], parse_constant=strict), out
 
 
 def test_every_injected_fault_is_reported_once_and_the_clock_holds(session):

@@ -70,7 +70,8 @@ class Fault:
 
     def to_json(self) -> dict:
         out = {"type": self.type, "camera": self.camera, "t": round(self.t, 3),
-               "seconds": round(self.length, 3)}
+               # None: to the end of the run (strict JSON has no infinity)
+               "seconds": round(self.length, 3) if math.isfinite(self.length) else None}
         if self.detail:
             out["detail"] = self.detail
         if self.amount:
