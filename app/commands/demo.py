@@ -3,9 +3,11 @@
 The studio's actor performs a program of motion-capture clips that includes kicks, in
 front of the six virtual cameras; the engine sees only the camera images (and the rig);
 the avatar built from its poses kicks the ball in the physics world, on the 15 fps
-clock. Writes ``out/demo.mp4``, ``out/demo.png``, ``out/demo.json`` and
-``out/demo_poses.jsonl``, and prints a summary including the engine's error against the
-studio's truth (which only the scoring sees).
+clock. The studio's footage is rendered ahead (once, cached; ``--studio-live`` renders
+it in its own process as the loop runs) and played as live cameras. Writes
+``out/demo.mp4``, ``out/demo.png``, ``out/demo.json`` and ``out/demo_poses.jsonl``,
+and prints a summary including the engine's error against the studio's truth (which
+only the scoring sees).
 """
 
 from __future__ import annotations
@@ -33,9 +35,13 @@ def register(sub) -> None:
                    help="process every frame, however slow (no real-time clock)")
     p.add_argument("--threads", type=int, default=1,
                    help="engine threads for the per-camera analysis (default 1)")
-    p.add_argument("--processes", type=int, default=1, choices=(1, 2),
-                   help="2: part of the engine's per-camera analysis in a child process "
-                        "(default 1: the studio's process already takes the other core)")
+    p.add_argument("--processes", type=int, default=2, choices=(1, 2),
+                   help="2: part of the engine's per-camera analysis in a child process, "
+                        "both cores for the engine (default %(default)s; with "
+                        "--studio-live, 1)")
+    p.add_argument("--studio-live", action="store_true",
+                   help="render the studio in its own process while the loop runs (one "
+                        "core to the studio) instead of ahead, cached, as live cameras")
     p.add_argument("--size", default="640x360", help="scene picture size (default 640x360)")
     p.set_defaults(func=run)
 
@@ -71,7 +77,6 @@ def run(args) -> int:
     from app.live.loop import Loop, ManualClock, RealClock
     from app.live.session import Session, VideoSink
     from app.render.scene import SceneRenderer
-    from app.studio.process import StudioProcess
     from mocap.engine import Engine, EngineParams
     from mocap.model import Body, PoseWriter, Rig
     from physics.config import PhysicsConfig
@@ -82,11 +87,24 @@ def run(args) -> int:
     w, h = (int(v) for v in args.size.lower().split("x"))
     rig = Rig.load(args.rig)
     body = Body.default()
-    # the studio renders the next frame in its own process while this one runs the
-    # engine, the physics and the picture: two cores, two processes
-    studio = StudioProcess(rig, body, program=args.program, seed=args.seed)
+    if args.studio_live:
+        # the studio renders the next frame in its own process while this one runs the
+        # engine, the physics and the picture: a core each
+        from app.studio.process import StudioProcess
+
+        studio = StudioProcess(rig, body, program=args.program, seed=args.seed)
+        processes = 1
+    else:
+        # real cameras cost the computer nothing: the footage is rendered ahead (once,
+        # cached) and played as live cameras, and the engine has both cores
+        from app.live import footage
+
+        take = footage.prepare(rig, body, args.program, args.seed,
+                               args.seconds + 1.0 / rig.fps)
+        studio = footage.TakePlayer(take)
+        processes = args.processes
     engine = Engine(rig, body, studio.backgrounds(),
-                    EngineParams(threads=args.threads, processes=args.processes))
+                    EngineParams(threads=args.threads, processes=processes))
     config = PhysicsConfig.load()
     if config.time.frame_fps != rig.fps:
         raise InputError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
