@@ -5,7 +5,7 @@ wrong, said once.
 frame of every slot (wrong size, blank, corrupt, frozen, dropped, unplugged, moved,
 relit), keeps the scene-wide light level, and — fed the engine's diagnostics — notes
 when the person leaves every view and comes back. Each fault is one
-:class:`~mocap.views.health.Episode`; ``messages()`` words them for the HUD and the
+:class:`~mocap.views.health.Episode`; ``new_messages()`` words them for the HUD and the
 summary ("12.4 s  camera h2 moved: turned by about 2.0 deg: recalibrate").
 """
 
@@ -39,6 +39,7 @@ class CameraMonitor:
         self._lost = 0
         self._lost_since = 0.0
         self._away: Episode | None = None
+        self.lost_after = lost_after
         self._seen: set[int] = set()
 
     def __call__(self, frames: dict, t: float) -> dict:
@@ -62,7 +63,7 @@ class CameraMonitor:
             if self._lost == 0:
                 self._lost_since = t
             self._lost += 1
-            if self._lost == 3 and self._away is None:
+            if self._lost == self.lost_after and self._away is None:
                 self._away = Episode("leave", None, self._lost_since, "nobody in view")
                 self.episodes.append(self._away)
             return

@@ -74,14 +74,10 @@ class HealthParams:
     rough_factor: float = 3.0
 
 
-def thumbnail(image: np.ndarray, shrink: int) -> np.ndarray:
-    """(H // shrink, W // shrink) float32 grey, area-averaged."""
-    return _thumbs(image, shrink)[0]
-
-
 def _thumbs(image: np.ndarray, shrink: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """The thumbnail, one of half its size (for the gain and the matching share) and
-    the image's roughness (:func:`roughness`)."""
+    """The thumbnail ((H // shrink, W // shrink) float32 grey, area-averaged), one of
+    half its size (for the gain and the matching share) and the image's roughness
+    (:func:`roughness`)."""
     grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     h, w = grey.shape
     thumb = cv2.resize(grey, (w // shrink, h // shrink), interpolation=cv2.INTER_AREA)
