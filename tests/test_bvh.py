@@ -160,9 +160,11 @@ def write_recording(path, positions: np.ndarray, fps: float = FPS) -> None:
 
 
 def export(kickcap, tmp_path, positions, *extra) -> tuple[str, np.ndarray]:
+    """Export in metres facing -Z (the axes :func:`bvh_landmarks` reads back)."""
     rec, bvh = tmp_path / "poses.jsonl", tmp_path / "out.bvh"
     write_recording(rec, positions)
-    assert kickcap(["export", str(rec), "--bvh", str(bvh), *extra]) == 0
+    argv = ["export", str(rec), "--bvh", str(bvh), "--forward=-z", "--units", "m", *extra]
+    assert kickcap(argv) == 0
     return bvh.read_text(), np.round(positions, 6)  # the recording keeps 6 decimals
 
 
@@ -184,8 +186,8 @@ def studio_truth(clip: str, seconds: float) -> np.ndarray:
 
 
 def test_truth_like_round_trip_within_1cm(kickcap, tmp_path, capsys):
-    truth = truth_recording(Body.default(), 150, seed=3)
-    text, expected = export(kickcap, tmp_path, truth)
+    truth = truth_recording(Body.default(), 150, seed=3)  # independent poses: direct
+    text, expected = export(kickcap, tmp_path, truth, "--direct")
     err = np.linalg.norm(bvh_landmarks(text) - expected, axis=-1)
     print(f"truth-like BVH round trip: max {err.max() * 1000:.4f} mm")
     assert err.max() < 0.01
@@ -201,7 +203,8 @@ def test_studio_clip_round_trip_within_1cm(kickcap, tmp_path):
 
 
 def test_hierarchy_is_what_blender_reads(kickcap, tmp_path):
-    text, _ = export(kickcap, tmp_path, truth_recording(Body.default(), 3, seed=1), "--fps", "30")
+    text, _ = export(kickcap, tmp_path, truth_recording(Body.default(), 3, seed=1), "--fps", "30",
+                     "--direct")
     nodes, values, frame_time = read_bvh(text)
     root = nodes[0]
     assert root["name"] == "Hips" and root["parent"] == -1

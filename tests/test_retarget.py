@@ -47,7 +47,7 @@ def t_pose(facing_deg: float = 0.0, at=(0.3, -0.2)) -> np.ndarray:
 
 
 def test_t_pose_is_the_rest_pose():
-    rt = Retargeter(Skeleton.from_body(BODY))
+    rt = Retargeter(Skeleton.from_body(BODY), fit=False)
     root, local, held, root_held = rt(t_pose())
     assert np.allclose(root, [0.3, -0.2, 1.0])
     assert np.allclose(local, np.eye(3), atol=1e-9)
@@ -55,7 +55,7 @@ def test_t_pose_is_the_rest_pose():
 
 
 def test_turning_the_body_turns_only_the_hips():
-    rt = Retargeter(Skeleton.from_body(BODY))
+    rt = Retargeter(Skeleton.from_body(BODY), fit=False)
     _, local, _, _ = rt(t_pose(facing_deg=-90.0))  # now facing +X
     assert np.allclose(local[B["Hips"]], [[0, 1, 0], [-1, 0, 0], [0, 0, 1]], atol=1e-9)
     assert np.allclose(local[1:], np.eye(3), atol=1e-9)
@@ -64,7 +64,7 @@ def test_turning_the_body_turns_only_the_hips():
 def test_fk_returns_truth_like_landmarks_exactly():
     sk = Skeleton.from_body(BODY)
     truth = truth_recording(BODY, 200, seed=7)
-    m = retarget(truth, np.arange(200) / 15, sk)
+    m = retarget(truth, np.arange(200) / 15, sk, fit=False)
     fk = landmarks(sk, *forward(sk, m.root, m.local))
     assert np.abs(fk - truth).max() < 1e-9
     assert not m.held.any()
@@ -77,7 +77,7 @@ def test_elbows_and_knees_are_hinges():
     limb is bent past ``bend_full_deg`` (upper segment vs joint-to-tip direction)."""
     sk = Skeleton.from_body(BODY)
     truth = truth_recording(BODY, 200, seed=11)
-    m = retarget(truth, np.arange(200) / 15, sk)
+    m = retarget(truth, np.arange(200) / 15, sk, fit=False)
     full = np.radians(RetargetParams().bend_full_deg) + 0.01
     for bone, axis, chain in (("LeftLowerArm", 2, ("l_shoulder", "l_elbow", "l_hand")),
                               ("RightLowerArm", 2, ("r_shoulder", "r_elbow", "r_hand")),
@@ -96,7 +96,7 @@ def test_elbows_and_knees_are_hinges():
 def test_elbow_flexion_forward_keeps_the_upper_arm_untwisted():
     p = t_pose()
     p[J["l_hand"]] = p[J["l_elbow"]] + [0, BODY.forearm, 0]  # forearm forward
-    _, local, _, _ = Retargeter(Skeleton.from_body(BODY))(p)
+    _, local, _, _ = Retargeter(Skeleton.from_body(BODY), fit=False)(p)
     assert np.allclose(local[B["LeftUpperArm"]], np.eye(3), atol=1e-9)
     # -x (the rest forearm) onto +y: 90 degrees about -z
     expect = Rotation.from_rotvec([0, 0, -np.pi / 2]).as_matrix()
@@ -106,7 +106,7 @@ def test_elbow_flexion_forward_keeps_the_upper_arm_untwisted():
 def test_nan_landmarks_hold_the_previous_rotation_and_are_flagged():
     sk = Skeleton.from_body(BODY)
     truth = truth_recording(BODY, 2, seed=5)
-    rt = Retargeter(sk)
+    rt = Retargeter(sk, fit=False)
     _, first, _, _ = rt(truth[0])
     frame = truth[1].copy()
     frame[J["l_elbow"]] = np.nan
@@ -126,7 +126,7 @@ def test_nan_landmarks_hold_the_previous_rotation_and_are_flagged():
 
 def test_all_nan_frames_hold_everything_without_nan():
     sk = Skeleton.from_body(BODY)
-    rt = Retargeter(sk)
+    rt = Retargeter(sk, fit=False)
     root, local, held, root_held = rt(np.full((14, 3), np.nan))  # nothing seen yet: rest
     assert np.allclose(root, sk.rest_hips) and np.allclose(local, np.eye(3))
     assert root_held and held[B["Hips"]] and held[B["LeftLowerLeg"]]
@@ -140,7 +140,7 @@ def test_all_nan_frames_hold_everything_without_nan():
 
 def test_missing_hips_move_the_held_body_with_the_trunk():
     sk = Skeleton.from_body(BODY)
-    rt = Retargeter(sk)
+    rt = Retargeter(sk, fit=False)
     rt(t_pose())
     moved = t_pose(at=(0.5, -0.2))  # stepped 20 cm along +x
     moved[J["l_hip"]] = np.nan
@@ -153,7 +153,7 @@ def test_wobbly_lengths_do_not_break():
     sk = Skeleton.from_body(BODY)
     rng = np.random.default_rng(0)
     truth = truth_recording(BODY, 50, seed=2) + rng.normal(scale=0.02, size=(50, 14, 3))
-    m = retarget(truth, np.arange(50) / 15, sk)
+    m = retarget(truth, np.arange(50) / 15, sk, fit=False)
     assert np.all(np.isfinite(m.local)) and np.all(np.isfinite(m.root))
     assert not m.held.any()
 
@@ -162,7 +162,7 @@ def test_degenerate_bones_are_held():
     p = t_pose()
     p[J["l_elbow"]] = p[J["l_shoulder"]]  # a zero-length upper arm
     p[J["r_hand"]] = p[J["r_elbow"]]  # a zero-length forearm
-    _, local, held, _ = Retargeter(Skeleton.from_body(BODY))(p)
+    _, local, held, _ = Retargeter(Skeleton.from_body(BODY), fit=False)(p)
     assert np.all(np.isfinite(local))
     assert held[B["LeftUpperArm"]] and held[B["RightLowerArm"]]
 
@@ -170,7 +170,7 @@ def test_degenerate_bones_are_held():
 def test_torso_stands_in_for_missing_shoulders():
     p = t_pose()
     p[J["l_shoulder"]] = p[J["r_shoulder"]] = np.nan
-    _, local, held, _ = Retargeter(Skeleton.from_body(BODY))(p)
+    _, local, held, _ = Retargeter(Skeleton.from_body(BODY), fit=False)(p)
     assert not held[B["Hips"]] and held[B["Chest"]]
     assert np.allclose(local[B["Hips"]], np.eye(3), atol=1e-9)
 

@@ -25,8 +25,11 @@ def test_a_still_point_stays_put_and_jitter_shrinks():
     still = np.tile([[0.2, -0.1, 1.0]], (300, 1, 1))
     assert np.allclose(run(still), still)
     noisy = still + rng.normal(scale=0.01, size=still.shape)
-    out = run(noisy)
-    assert np.std(out[50:] - still[50:]) < 0.5 * np.std(noisy[50:] - still[50:])
+    raw = np.std(noisy[50:] - still[50:])
+    # the defaults are chosen for little lag (a walk's feet within 30 mm): 1 cm of
+    # jitter, 0.4 m/s of apparent speed, opens the cutoff; a lower beta smooths more
+    assert np.std(run(noisy)[50:] - still[50:]) < 0.75 * raw
+    assert np.std(run(noisy, OneEuroParams(beta=2.0))[50:] - still[50:]) < 0.5 * raw
 
 
 def test_fast_moves_lag_little():

@@ -76,7 +76,8 @@ def recording(positions: np.ndarray, fps: float = 15) -> Recording:
 
 def test_stream_over_loopback_at_the_15fps_clock(receiver):
     port = receiver.getsockname()[1]
-    sender = VmcSender.udp(Skeleton.from_body(BODY), "127.0.0.1", port)
+    # independent random poses, one per frame: the direct retargeting follows them exactly
+    sender = VmcSender.udp(Skeleton.from_body(BODY), "127.0.0.1", port, fit=False)
     clock = ManualClock()
     sent_at = []
     send = sender.send
@@ -117,7 +118,8 @@ def test_one_rotation_against_a_hand_computed_value():
     p[J["l_hand"]] = p[J["l_elbow"]] + [BODY.forearm, 0, 0]  # forearm forward (+X)
     sk = Skeleton.from_body(BODY)
     sent = []
-    sender = VmcSender(sk, client=type("C", (), {"send": lambda self, b: sent.append(b)})())
+    sender = VmcSender(sk, client=type("C", (), {"send": lambda self, b: sent.append(b)})(),
+                       fit=False)
     sender.send(Pose(p, np.ones(14), t=0.0))
     bone = {m.params[0]: m.params[1:] for b in sent for m in b
             if m.address == "/VMC/Ext/Bone/Pos"}
@@ -196,3 +198,133 @@ def test_stream_errors_are_clear(kickcap, tmp_path, capsys, monkeypatch):
     rig.write_text("fps: 15\ncameras: []\n")
     assert kickcap(["stream", "--source", "rig", str(rig)]) == 1
     assert "live capture" in capsys.readouterr().err
+
+
+def _bones(sender, pose) -> dict[str, tuple]:
+    return {m.params[0]: m.params[1:] for b in sender.send(pose) for m in b
+            if m.address == "/VMC/Ext/Bone/Pos"}
+
+
+def _ok(sender, pose) -> int:
+    return [m.params[3] for b in sender.send(pose) for m in b
+            if m.address == "/VMC/Ext/OK"][0]
+
+
+def test_rotations_and_the_hips_position_by_default_bone_positions_on_request():
+    sk = Skeleton.from_body(BODY)
+    null = type("C", (), {"send": lambda self, b: None})()
+    pose = Pose(t_pose(at=(0.3, -0.2)), np.ones(14), t=0.0)
+    plain = _bones(VmcSender(sk, null), pose)
+    assert np.allclose(plain["Hips"][:3], [0.3, 1.0, -0.2], atol=1e-3)  # the mid-hip
+    assert all(np.allclose(v[:3], 0.0) for name, v in plain.items() if name != "Hips")
+    full = _bones(VmcSender(sk, null, bone_positions=True), pose)
+    b = BONES.index("LeftLowerArm")
+    assert np.allclose(full["LeftLowerArm"][:3], np.array(sk.offsets[b])[[0, 2, 1]])
+    assert np.allclose([v[3:] for v in plain.values()], [v[3:] for v in full.values()])
+
+
+def test_tracking_flag_is_off_while_the_pose_is_not_trusted():
+    sk = Skeleton.from_body(BODY)
+    null = type("C", (), {"send": lambda self, b: None})()
+    sender = VmcSender(sk, null)
+    good = t_pose()
+    assert _ok(sender, Pose(good, np.ones(14), t=0.0)) == 1
+    no_hip = good.copy()
+    no_hip[J["l_hip"]] = np.nan  # a trunk landmark missing
+    assert _ok(sender, Pose(no_hip, np.ones(14), t=1 / 15)) == 0
+    few = good.copy()
+    few[[J[n] for n in ("l_hand", "r_hand", "l_foot", "r_foot", "head")]] = np.nan
+    assert _ok(sender, Pose(few, np.ones(14), t=2 / 15)) == 0  # 9 of 14 known
+    far = good.copy()
+    far[[J[n] for n in ("l_elbow", "l_hand", "r_elbow", "r_hand", "l_knee", "l_foot",
+                        "r_knee", "r_foot")]] += [0.0, 0.0, 0.6]  # limbs 0.6 m off the body
+    assert _ok(sender, Pose(far, np.ones(14), t=3 / 15)) == 0
+    assert _ok(sender, Pose(good, np.ones(14), t=4 / 15)) == 1
+    assert sender.untrusted == 3
+
+
+# --- lag and jitter, measured by our own receiver on loopback ------------------------------
+
+
+def received_landmarks(sk: Skeleton, msgs: list) -> np.ndarray:
+    """(F, 14, 3) kickcap-world landmarks rebuilt from received VMC frames: the Hips'
+    position and every bone's rotation, Unity -> kickcap, through the skeleton's FK."""
+    from mocap.puppet.retarget import forward, landmarks
+
+    U = np.array([[1.0, 0, 0], [0, 0, 1], [0, 1, 0]])
+    frames, cur = [], {}
+    for m in msgs:
+        if m.address == "/VMC/Ext/Bone/Pos":
+            cur[m.params[0]] = m.params[1:]
+        elif m.address == "/VMC/Ext/T":
+            frames.append(cur)
+            cur = {}
+    out = []
+    for fr in frames:
+        from scipy.spatial.transform import Rotation
+
+        local = np.stack([U @ Rotation.from_quat(fr[b][3:]).as_matrix() @ U for b in BONES])
+        root = U @ np.array(fr["Hips"][:3])
+        out.append(landmarks(sk, *forward(sk, root, local)))
+    return np.array(out)
+
+
+def stream_and_receive(sk, positions, sock, **kwargs) -> np.ndarray:
+    """Stream ``positions`` to ``sock`` while a thread reads it (so the kernel's
+    buffer never overflows), then rebuild the received landmarks."""
+    import threading
+
+    got, done = [], threading.Event()
+
+    def read():
+        sock.settimeout(0.05)
+        while True:
+            try:
+                got.append(sock.recv(65536))
+            except TimeoutError:
+                if done.is_set():
+                    return
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    sender = VmcSender.udp(sk, "127.0.0.1", sock.getsockname()[1], **kwargs)
+    run_stream(ReplaySource(recording(positions), 15), sender, ManualClock(), fps=15)
+    sender.close()
+    done.set()
+    reader.join()
+    return received_landmarks(sk, messages(got))
+
+
+def test_lag_at_the_feet_during_a_walk_is_under_30mm(receiver):
+    """The default smoothing and fit, measured at a receiver: a clean walk (the studio's
+    walk clip, on a body 8 % larger than the one the defaults were chosen on)."""
+    import dataclasses
+
+    from test_bvh import FPS
+
+    from app.studio.program import Program
+    from app.studio.scene import Scene
+    from app.studio.skeleton import Skeleton as ActorSkeleton
+
+    big = dataclasses.replace(BODY, **{f.name: 1.08 * getattr(BODY, f.name)
+                                       for f in dataclasses.fields(BODY)})
+    actor = ActorSkeleton.from_body(big)
+    prog = Program("walk", actor, Scene.default().motion)
+    walk = []
+    for f in range(int(8 * FPS)):
+        m = prog.sample(f / FPS)
+        walk.append(actor.landmarks(*actor.forward(m.root, m.rots)))
+    walk = np.array(walk)
+    sk = Skeleton.from_body(big)
+    from mocap.puppet import OneEuroParams
+
+    got = stream_and_receive(sk, walk, receiver, smoothing=OneEuroParams())
+    raw = stream_and_receive(sk, walk, receiver)
+    feet = [J["l_foot"], J["r_foot"]]
+    lag = np.linalg.norm(got[:, feet] - walk[:, feet], axis=-1)
+    fit_only = np.linalg.norm(raw[:, feet] - walk[:, feet], axis=-1)
+    print(f"VMC feet during a walk: median {np.median(lag) * 1000:.1f} mm, p95 "
+          f"{np.percentile(lag, 95) * 1000:.1f} mm from the truth (default smoothing); "
+          f"unsmoothed {np.median(fit_only) * 1000:.1f} mm")
+    assert len(got) == len(walk)
+    assert np.median(lag) < 0.03

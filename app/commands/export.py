@@ -1,10 +1,13 @@
-"""``kickcap export POSES.jsonl --bvh OUT.bvh``: a pose recording as a BVH file.
+"""``kickcap export POSES.jsonl [--bvh OUT.bvh] [--gltf OUT.glb]``: a pose recording for
+Blender, game engines and viewers.
 
-The recording is retargeted onto the body's skeleton (:mod:`mocap.puppet.retarget`) and
-written as BVH (:mod:`app.export.bvh`: Y up, metres, ZXY Euler channels), which Blender's
-importer reads with its defaults. Smoothing is off unless ``--smooth`` is given.
-The command reports how far the skeleton's forward kinematics lie from the input's
-landmarks (zero for a recording whose bone lengths are the body file's).
+The recording is fitted onto the body's skeleton (:mod:`mocap.puppet.fit`: fixed bone
+lengths, continuous twist; ``--direct`` for the direct retargeting alone) and written as
+BVH (:mod:`app.export.bvh`: ``--forward``, ``--units``, ``--rest``) and/or as a skinned
+glTF binary (:mod:`app.export.gltf`). Smoothing is off unless ``--smooth`` is given.
+The command reports how far the skeleton's landmarks lie from the input's (all, and
+where the input keeps the body's lengths) and the largest twist step
+(:mod:`mocap.puppet.quality`).
 """
 
 from __future__ import annotations
@@ -20,9 +23,25 @@ from mocap.puppet.retarget import Skeleton, forward, landmarks, retarget
 
 
 def register(sub) -> None:
-    p = sub.add_parser("export", help="export a pose recording as BVH (for Blender)")
+    from app.export.bvh import FORWARDS, RESTS, UNITS, Convention
+
+    d = Convention()
+    p = sub.add_parser("export", help="export a pose recording as BVH and/or glTF")
     p.add_argument("poses", help="pose recording (JSON Lines, docs/formats.md)")
-    p.add_argument("--bvh", required=True, help="BVH file to write")
+    p.add_argument("--bvh", help="BVH file to write")
+    p.add_argument("--gltf", help="binary glTF file (.glb) to write: a skinned humanoid "
+                                  "with the animation")
+    p.add_argument("--forward", choices=list(FORWARDS), default=d.forward,
+                   help="BVH: the axis the rest pose faces (default: %(default)s, as CMU and "
+                        "Mixamo files)")
+    p.add_argument("--units", choices=list(UNITS), default=d.units,
+                   help="BVH: length unit (default: %(default)s; Blender: import with "
+                        "Scale 0.01)")
+    p.add_argument("--rest", choices=list(RESTS), default=d.rest,
+                   help="BVH: the rest pose, T or A (arms 45 degrees down); default %(default)s")
+    p.add_argument("--direct", action="store_true",
+                   help="the direct retargeting (each bone aimed at its landmark) instead "
+                        "of the fit")
     p.add_argument("--fps", type=float,
                    help="frame rate of the BVH (default: the recording's; another rate "
                         "samples and holds the recording's frames)")
@@ -70,9 +89,18 @@ def fk_distance(skeleton: Skeleton, motion, positions: np.ndarray) -> np.ndarray
     return d[np.isfinite(d)]
 
 
-def run(args) -> int:
-    from app.export.bvh import frame_indices, write_bvh
+def _cm(d: np.ndarray) -> str:
+    return (f"median {100 * np.median(d):.2f} cm, p95 {100 * np.percentile(d, 95):.2f} cm, "
+            f"max {100 * d.max():.2f} cm over {len(d)} landmarks")
 
+
+def run(args) -> int:
+    from app.export.bvh import Convention, frame_indices, write_bvh
+    from mocap.puppet.quality import consistent_landmarks, fit_distance, twist_excess
+
+    if not (args.bvh or args.gltf):
+        raise InputError("export: nothing to write: give --bvh OUT.bvh and/or --gltf OUT.glb")
+    conv = Convention(args.forward, args.units, args.rest)
     path = Path(args.poses)
     rec = Recording.load(path)
     if len(rec) == 0:
@@ -83,21 +111,38 @@ def run(args) -> int:
         raise InputError(f"--fps: expected a positive frame rate, got {fps}")
     pick = frame_indices(rec.times, fps)
     raw = positions = rec.positions[pick]
+    confidence = np.stack([rec.poses[i].confidence for i in pick])
     times = rec.times[0] + np.arange(len(pick)) / fps
     params = smoothing_params(args)
     if params is not None:
         smoother = OneEuro(params)
         positions = np.stack([smoother(p, t) for p, t in zip(positions, times, strict=True)])
     skeleton = Skeleton.from_body(body)
-    motion = retarget(positions, times, skeleton)
-    out = write_bvh(args.bvh, skeleton, motion, fps)
-    d = fk_distance(skeleton, motion, raw)  # smoothing's own lag included
+    motion = retarget(positions, times, skeleton, confidence, fit=False if args.direct else None)
+    how = "direct retargeting" if args.direct else "fitted"
+    extras = ", smoothed" if params else ""
+    if args.bvh:
+        out = write_bvh(args.bvh, skeleton, motion, fps, conv)
+        print(f"{out}: {len(pick)} frames at {fps:g} fps from {path} (body {body_src}, {how}"
+              f"{extras}; facing {conv.forward.upper()}, {conv.units}, {conv.rest.upper()}-pose "
+              f"rest)")
+    if args.gltf:
+        from app.export.gltf import write_glb
+
+        out = write_glb(args.gltf, skeleton, motion)
+        print(f"{out}: {len(pick)} frames from {path} (body {body_src}, {how}{extras}; "
+              f"glTF: Y up, facing +Z, metres)")
     held_frames = int(np.count_nonzero(motion.held.any(axis=1) | motion.root_held))
-    print(f"{out}: {len(pick)} frames at {fps:g} fps from {path} (body {body_src}"
-          f"{', smoothed' if params else ''})")
     print(f"  frames with a held bone (NaN landmarks): {held_frames}")
+    dist = fit_distance(skeleton, motion, raw)  # smoothing's own lag included
+    d = dist[np.isfinite(dist)]
     if len(d):
-        print(f"  FK vs input landmarks: mean {100 * d.mean():.2f} cm, p95 "
-              f"{100 * np.percentile(d, 95):.2f} cm, max {100 * d.max():.2f} cm "
-              f"over {len(d)} landmarks")
+        print(f"  FK vs input landmarks: {_cm(d)}")
+        ok = consistent_landmarks(raw, body)
+        if ok.any():
+            print(f"  where the input keeps the body's lengths (within 2 cm): {_cm(dist[ok])}")
+    if len(motion.t) > 1:
+        ex = twist_excess(skeleton, motion)
+        print(f"  twist steps (rotation step less direction step, per bone and frame): max "
+              f"{ex.max():.1f} deg, {int((ex > 60).sum())} over 60 deg")
     return 0

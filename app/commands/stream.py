@@ -161,6 +161,12 @@ def register(sub) -> None:
     p.add_argument("--background", help="folder of <camera>.png empty-scene plates (rig)")
     p.add_argument("--fps", type=int, default=15, help="the clock (default: %(default)s)")
     p.add_argument("--frames", type=int, help="stop after this many frames")
+    p.add_argument("--bone-positions", action="store_true",
+                   help="send kickcap's skeleton's offsets as every bone's position (default: "
+                        "rotations and the hips' position only, which any model takes)")
+    p.add_argument("--direct", action="store_true",
+                   help="the direct retargeting (each bone aimed at its landmark) instead "
+                        "of the fit")
     add_smoothing_args(p, default_on=True)
     p.set_defaults(func=run)
 
@@ -212,7 +218,9 @@ def run(args) -> int:
     clock = RealClock()
     source, body = make_source(kind, arg, args, clock)
     sender = VmcSender.udp(Skeleton.from_body(body), host, port,
-                           smoothing=smoothing_params(args))
+                           smoothing=smoothing_params(args),
+                           bone_positions=args.bone_positions,
+                           fit=False if args.direct else None)
     print(f"streaming VMC to {host}:{port} from {kind}{' ' + arg if arg else ''} at "
           f"{args.fps} fps{' (smoothed)' if args.smooth else ''}; Ctrl-C stops",
           file=sys.stderr)
@@ -224,5 +232,6 @@ def run(args) -> int:
         sender.close()
         dropped = f", {stats.dropped} dropped" if stats is not None else ""
         print(f"sent {sender.frames} frames in {sender.bundles} bundles "
-              f"({sender.bytes} bytes{dropped}, {sender.failed} refused)")
+              f"({sender.bytes} bytes{dropped}, {sender.failed} refused; "
+              f"{sender.untrusted} sent as not tracked)")
     return 0

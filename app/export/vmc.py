@@ -7,8 +7,19 @@ smoothing, :mod:`mocap.puppet.smoothing`) and sent as OSC bundles (time tag "imm
     /VMC/Ext/Bone/Pos  name px py pz qx qy qz qw     per bone, Unity HumanBodyBones name,
                                                      local position and rotation
     /VMC/Ext/OK        1 3 0 tracking                loaded, calibrated, normal mode,
-                                                     tracking 1 (pose seen) / 0 (lost)
+                                                     tracking 1 (pose trusted) / 0 (not)
     /VMC/Ext/T         t                             the pose's time, seconds
+
+**Rotations, and the hips' position** (the default): every bone's local rotation; the
+Hips' position is the measured mid-hip; every other bone's position fields are zero,
+because a receiver that applies bone positions to a model with other proportions
+stretches it (set such a receiver to rotations only: EVMC4U's BonePositionSynchronize
+off). ``bone_positions=True`` (``kickcap stream --bone-positions``) sends kickcap's own
+skeleton's offsets instead, for a receiver whose model has the body's proportions.
+
+**Tracking**: the OK message says 1 only while the pose is trusted
+(:func:`trusted`): the four trunk landmarks and at least ``min_known`` of the 14 are
+seen, and the fitted skeleton lies within ``max_fit_m`` (median) of them.
 
 A bundle never exceeds ``max_bytes`` (1472 by default: a 1500-byte Ethernet MTU less
 the IP and UDP headers, so no datagram fragments); a frame takes as many as needed.
@@ -34,7 +45,9 @@ from scipy.spatial.transform import Rotation
 
 from mocap.errors import InputError
 from mocap.model import Pose
+from mocap.model.pose import J as JI
 from mocap.puppet import BONES, OneEuro, OneEuroParams, Retargeter, Skeleton
+from mocap.puppet.retarget import forward, landmarks
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 39539
@@ -82,8 +95,27 @@ def _pose_args(p: np.ndarray, q: np.ndarray) -> list[float]:
     return [float(v) for v in (*p, *q)]
 
 
+MIN_KNOWN = 10
+MAX_FIT_M = 0.05
+_TRUNK = [JI[n] for n in ("l_hip", "r_hip", "l_shoulder", "r_shoulder")]
+
+
+def trusted(skeleton: Skeleton, positions: np.ndarray, root: np.ndarray, local: np.ndarray,
+            min_known: int = MIN_KNOWN, max_fit_m: float = MAX_FIT_M) -> bool:
+    """Whether a frame's pose may be shown as tracked: the trunk's four landmarks and at
+    least ``min_known`` landmarks known, and the fitted skeleton's landmarks within
+    ``max_fit_m`` metres (median) of the known ones."""
+    p = np.asarray(positions, dtype=np.float64)
+    known = np.all(np.isfinite(p), axis=1)
+    if known.sum() < min_known or not known[_TRUNK].all():
+        return False
+    fk = landmarks(skeleton, *forward(skeleton, root, local))
+    return bool(np.median(np.linalg.norm(fk[known] - p[known], axis=1)) <= max_fit_m)
+
+
 def frame_messages(
-    skeleton: Skeleton, root: np.ndarray, local: np.ndarray, t: float, tracking: bool
+    skeleton: Skeleton, root: np.ndarray, local: np.ndarray, t: float, tracking: bool,
+    bone_positions: bool = False,
 ) -> list[OscMessage]:
     """The VMC messages of one frame.
 
@@ -91,11 +123,13 @@ def frame_messages(
         root: (3,) float64, metres, kickcap world: the Hips joint.
         local: (19, 3, 3) local rotations (:func:`mocap.puppet.retarget.retarget_frame`).
         t: the frame's time, seconds.
-        tracking: whether the pose was seen (``/VMC/Ext/OK``'s tracking status).
+        tracking: whether the pose is trusted (``/VMC/Ext/OK``'s tracking status).
+        bone_positions: send the skeleton's offsets as the bones' positions (else zero,
+            but for the Hips).
     """
     msgs = [_message("/VMC/Ext/Root/Pos", "root", *_pose_args(np.zeros(3), [0, 0, 0, 1.0]))]
     for b, name in enumerate(BONES):
-        pos = root if b == 0 else skeleton.offsets[b]
+        pos = root if b == 0 else skeleton.offsets[b] if bone_positions else np.zeros(3)
         args = _pose_args(unity_position(pos), unity_rotation(local[b]))
         msgs.append(_message("/VMC/Ext/Bone/Pos", name, *args))
     msgs.append(_message("/VMC/Ext/OK", 1, 3, 0, int(bool(tracking))))
@@ -133,6 +167,8 @@ class VmcSender:
 
     Args:
         skeleton: the rest skeleton (from the person's body).
+        bone_positions: send the skeleton's offsets as bone positions (module text).
+        fit: the retargeting (:class:`~mocap.puppet.retarget.Retargeter`'s ``fit``).
         client: anything with ``send(bundle)``: python-osc's ``UDPClient`` (see
             :meth:`udp`), or a recorder in tests.
         smoothing: One Euro settings, or None for none.
@@ -140,13 +176,16 @@ class VmcSender:
     """
 
     def __init__(self, skeleton: Skeleton, client, smoothing: OneEuroParams | None = None,
-                 max_bytes: int = MAX_BYTES) -> None:
+                 max_bytes: int = MAX_BYTES, bone_positions: bool = False,
+                 fit=None) -> None:
         self.skeleton = skeleton
         self.client = client
-        self.retargeter = Retargeter(skeleton)
+        self.bone_positions = bone_positions
+        self.retargeter = Retargeter(skeleton, fit)
         self.smoother = OneEuro(smoothing) if smoothing is not None else None
         self.max_bytes = max_bytes
         self.frames = self.bundles = self.bytes = self.failed = self.held = 0
+        self.untrusted = 0
 
     @classmethod
     def udp(cls, skeleton: Skeleton, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
@@ -160,10 +199,11 @@ class VmcSender:
         positions = pose.positions
         if self.smoother is not None:
             positions = self.smoother(positions, pose.t)
-        root, local, held, _ = self.retargeter(positions)
-        tracking = bool(np.any(pose.known))
-        bundles = pack(frame_messages(self.skeleton, root, local, pose.t, tracking),
-                       self.max_bytes)
+        root, local, held, _ = self.retargeter(positions, pose.confidence)
+        tracking = trusted(self.skeleton, positions, root, local)
+        self.untrusted += int(not tracking)
+        bundles = pack(frame_messages(self.skeleton, root, local, pose.t, tracking,
+                                      self.bone_positions), self.max_bytes)
         for b in bundles:
             try:
                 self.client.send(b)

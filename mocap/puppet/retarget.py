@@ -433,31 +433,54 @@ def _limb(joint, parent_world, rest_dir, bend_dir, mid, end, length, prev_twist,
 
 
 class Retargeter:
-    """Thin state around :func:`retarget_frame`: feed poses in time order."""
+    """Thin state around the per-frame retargeting: feed poses in time order.
 
-    def __init__(self, skeleton: Skeleton) -> None:
+    Args:
+        skeleton: the rest skeleton.
+        fit: the fit's settings (:class:`mocap.puppet.fit.FitParams`; the default),
+            or ``False`` for the direct retargeting of :func:`retarget_frame` alone
+            (each bone aimed at its landmark: exact on consistent landmarks, but a
+            flipping bend plane flips the bone).
+    """
+
+    def __init__(self, skeleton: Skeleton, fit=None) -> None:
+        from mocap.puppet.fit import Fitter
+
         self.skeleton = skeleton
         self.state = RetargetState()
+        self.fitter = None if fit is False else Fitter(skeleton, fit)
 
     def reset(self) -> None:
         self.state = RetargetState()
+        if self.fitter is not None:
+            self.fitter.reset()
 
-    def __call__(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-        """(14, 3) landmarks -> ``(root, local, held, root_held)``, as :func:`retarget_frame`."""
+    def __call__(self, positions: np.ndarray, confidence: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """(14, 3) landmarks (and (14,) confidences, default 1 where known) ->
+        ``(root, local, held, root_held)``, as :func:`retarget_frame`."""
         root, local, held, root_held, self.state = retarget_frame(
             positions, self.skeleton, self.state
         )
+        if self.fitter is not None:
+            from mocap.puppet.fit import fit_weights
+
+            p = np.asarray(positions, dtype=np.float64).reshape(len(JOINTS), 3)
+            root, local = self.fitter(p, fit_weights(confidence, p), root, local)
         return root, local, held, root_held
 
 
-def retarget(positions: np.ndarray, times: np.ndarray, skeleton: Skeleton) -> Motion:
-    """Retarget a whole recording: (F, 14, 3) landmarks, (F,) seconds -> :class:`Motion`."""
-    rt = Retargeter(skeleton)
+def retarget(positions: np.ndarray, times: np.ndarray, skeleton: Skeleton,
+             confidence: np.ndarray | None = None, fit=None) -> Motion:
+    """Retarget a whole recording: (F, 14, 3) landmarks, (F,) seconds (and (F, 14)
+    confidences) -> :class:`Motion`; ``fit`` as :class:`Retargeter`'s."""
+    rt = Retargeter(skeleton, fit)
     F = len(positions)
     root, local = np.zeros((F, 3)), np.zeros((F, len(BONES), 3, 3))
     held, root_held = np.zeros((F, len(BONES)), dtype=bool), np.zeros(F, dtype=bool)
     for f in range(F):
-        root[f], local[f], held[f], root_held[f] = rt(positions[f])
+        c = None if confidence is None else confidence[f]
+        root[f], local[f], held[f], root_held[f] = rt(positions[f], c)
     return Motion(root, local, held, root_held, np.asarray(times, dtype=np.float64))
 
 
@@ -470,6 +493,13 @@ def forward(skeleton: Skeleton, root: np.ndarray, local: np.ndarray
     (..., 19, 3, 3) (bone frame -> world) and joint positions (..., 19, 3), metres."""
     W = np.empty_like(local)
     P = np.empty(local.shape[:-1])
+    if local.ndim == 3:  # one frame: plain 3 x 3 products are quicker than broadcasting
+        W[0], P[0] = local[0], root
+        for b in range(1, len(BONES)):
+            q = PARENT[b]
+            W[b] = W[q] @ local[b]
+            P[b] = P[q] + W[q] @ skeleton.offsets[b]
+        return W, P
     W[..., 0, :, :], P[..., 0, :] = local[..., 0, :, :], root
     for b in range(1, len(BONES)):
         q = PARENT[b]

@@ -38,7 +38,7 @@ class OneEuroParams:
     """
 
     min_cutoff: float = 1.0
-    beta: float = 2.0
+    beta: float = 8.0
     d_cutoff: float = 1.0
     reset_after: float = 0.5
 
