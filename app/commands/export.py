@@ -118,7 +118,14 @@ def run(args) -> int:
         smoother = OneEuro(params)
         positions = np.stack([smoother(p, t) for p, t in zip(positions, times, strict=True)])
     skeleton = Skeleton.from_body(body)
-    motion = retarget(positions, times, skeleton, confidence, fit=False if args.direct else None)
+    from tqdm import tqdm
+
+    def bar(frames):
+        return tqdm(frames, desc="fitting", unit="frame", leave=False,
+                    disable=len(frames) < 150 or None)  # None: off when not a terminal
+
+    motion = retarget(positions, times, skeleton, confidence,
+                      fit=False if args.direct else None, progress=bar)
     how = "direct retargeting" if args.direct else "fitted"
     extras = ", smoothed" if params else ""
     if args.bvh:

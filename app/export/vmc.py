@@ -168,7 +168,8 @@ class VmcSender:
     Args:
         skeleton: the rest skeleton (from the person's body).
         bone_positions: send the skeleton's offsets as bone positions (module text).
-        fit: the retargeting (:class:`~mocap.puppet.retarget.Retargeter`'s ``fit``).
+        fit: the retargeting (:class:`~mocap.puppet.retarget.Retargeter`'s ``fit``;
+            default :data:`mocap.puppet.fit.LIVE`, the fit with fewer steps).
         client: anything with ``send(bundle)``: python-osc's ``UDPClient`` (see
             :meth:`udp`), or a recorder in tests.
         smoothing: One Euro settings, or None for none.
@@ -181,7 +182,9 @@ class VmcSender:
         self.skeleton = skeleton
         self.client = client
         self.bone_positions = bone_positions
-        self.retargeter = Retargeter(skeleton, fit)
+        from mocap.puppet.fit import LIVE
+
+        self.retargeter = Retargeter(skeleton, LIVE if fit is None else fit)
         self.smoother = OneEuro(smoothing) if smoothing is not None else None
         self.max_bytes = max_bytes
         self.frames = self.bundles = self.bytes = self.failed = self.held = 0

@@ -104,16 +104,18 @@ class FitParams:
         world_twist_step_deg, world_twist_weight: a bone turning about its own direction
             (in the world) by more than this from one frame to the next is penalised,
             this many metres per radian beyond it (what candy-wraps a skinned mesh).
+        trunk_weight: the head's, shoulders', hips' and torso's weight, as a multiple
+            of their confidence (the limbs': 1).
         good_enough_m: a fit from the direct start whose RMS residual is below this
             is kept without trying the last frame's pose as a start.
         max_evaluations: the optimiser's limit per start.
     """
 
-    max_twist_step_deg: float = 35.0
-    trunk_swing_step_deg: float = 30.0
-    limb_swing_step_deg: float = 75.0
-    child_twist_step_deg: float = 60.0
-    hinge_step_deg: float = 90.0
+    max_twist_step_deg: float = 60.0
+    trunk_swing_step_deg: float = 60.0
+    limb_swing_step_deg: float = 100.0
+    child_twist_step_deg: float = 90.0
+    hinge_step_deg: float = 130.0
     bent_deg: float = 20.0
     swing_weight: float = 0.01
     twist_weight: float = 0.05
@@ -123,12 +125,19 @@ class FitParams:
     knee_deg: tuple[float, float] = (-160.0, 5.0)
     ankle_deg: tuple[float, float] = (-70.0, 40.0)
     collar_deg: float = 25.0
-    collar_step_deg: float = 15.0
+    collar_step_deg: float = 25.0
     neck_deg: float = 60.0
-    world_twist_step_deg: float = 40.0
-    world_twist_weight: float = 1.0
+    world_twist_step_deg: float = 45.0
+    world_twist_weight: float = 3.0
+    trunk_weight: float = 3.0
     good_enough_m: float = 0.01
     max_evaluations: int = 20
+
+
+LIVE = FitParams(max_evaluations=8)
+"""The settings for a live stream: fewer optimiser steps a start, so that a frame's fit
+stays within a third of the 15 fps budget (measured: 17-28 ms mean, 24-36 ms p95 on
+this project's 2-core machine, against 32-47 and 54-94 ms with the default 20)."""
 
 
 def _perp(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -267,6 +276,8 @@ class Fitter:
         self._dirs = bone_directions(skeleton)
         self._above = _above()
         self._trunk4 = [JI[n] for n in ("l_hip", "r_hip", "l_shoulder", "r_shoulder")]
+        self._landmark_weight = np.ones(len(JOINTS))
+        self._landmark_weight[self._trunk4 + [JI["torso"], JI["head"]]] = self.prm.trunk_weight
         self.prev: np.ndarray | None = None  # (19, 3, 3) last fitted local rotations
         self.prev_root: np.ndarray | None = None
         self.prev_world: np.ndarray | None = None  # (19, 3, 3) its world rotations
@@ -390,7 +401,8 @@ class Fitter:
         prm, L, sk = self.prm, self.layout, self.skeleton
         p = np.asarray(positions, dtype=np.float64)
         known = np.all(np.isfinite(p), axis=1)
-        w = np.sqrt(np.where(known, np.clip(confidence, 0.0, 1.0), 0.0))[:, None]
+        w = np.where(known, np.clip(confidence, 0.0, 1.0), 0.0) * self._landmark_weight
+        w = np.sqrt(w)[:, None]
         target = np.where(known[:, None], p, 0.0)
         ref = self.prev if self.prev is not None else init_local
         bases, lo, hi = self._bases(ref)

@@ -471,14 +471,15 @@ class Retargeter:
 
 
 def retarget(positions: np.ndarray, times: np.ndarray, skeleton: Skeleton,
-             confidence: np.ndarray | None = None, fit=None) -> Motion:
+             confidence: np.ndarray | None = None, fit=None, progress=None) -> Motion:
     """Retarget a whole recording: (F, 14, 3) landmarks, (F,) seconds (and (F, 14)
-    confidences) -> :class:`Motion`; ``fit`` as :class:`Retargeter`'s."""
+    confidences) -> :class:`Motion`; ``fit`` as :class:`Retargeter`'s; ``progress``
+    wraps the frame indices (a progress bar) if given."""
     rt = Retargeter(skeleton, fit)
     F = len(positions)
     root, local = np.zeros((F, 3)), np.zeros((F, len(BONES), 3, 3))
     held, root_held = np.zeros((F, len(BONES)), dtype=bool), np.zeros(F, dtype=bool)
-    for f in range(F):
+    for f in progress(range(F)) if progress is not None else range(F):
         c = None if confidence is None else confidence[f]
         root[f], local[f], held[f], root_held[f] = rt(positions[f], c)
     return Motion(root, local, held, root_held, np.asarray(times, dtype=np.float64))
