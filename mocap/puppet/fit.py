@@ -147,17 +147,24 @@ def _perp(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, np.cross(d, e1)
 
 
-def rodrigues(v: np.ndarray) -> np.ndarray:
-    """(..., 3) rotation vectors -> (..., 3, 3) matrices (vectorised; exact at zero)."""
+def _skew_series(v: np.ndarray, a_of, b_of, a0: float, b0: float, eps: float) -> np.ndarray:
+    """``I + a(t) K + b(t) K @ K`` for rotation vectors ``v`` (..., 3), ``K = [v]x`` and
+    ``t = |v|``; the limits ``a0``, ``b0`` below ``eps``."""
     theta = np.linalg.norm(v, axis=-1)[..., None, None]
     K = np.zeros(v.shape[:-1] + (3, 3))
     K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
     K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    small = theta < 1e-8
+    small = theta < eps
     t = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0, np.sin(t) / t)
-    b = np.where(small, 0.5, (1.0 - np.cos(t)) / t**2)
+    a = np.where(small, a0, a_of(t))
+    b = np.where(small, b0, b_of(t))
     return np.eye(3) + a * K + b * (K @ K)
+
+
+def rodrigues(v: np.ndarray) -> np.ndarray:
+    """(..., 3) rotation vectors -> (..., 3, 3) matrices (vectorised; exact at zero)."""
+    return _skew_series(v, lambda t: np.sin(t) / t, lambda t: (1.0 - np.cos(t)) / t**2,
+                        1.0, 0.5, 1e-8)
 
 
 def log_rotations(R: np.ndarray) -> np.ndarray:
@@ -183,15 +190,8 @@ def log_rotations(R: np.ndarray) -> np.ndarray:
 def left_jacobian(v: np.ndarray) -> np.ndarray:
     """(..., 3, 3) left Jacobians of SO(3) at rotation vectors ``v`` (..., 3): for
     ``R = exp([v]x)``, ``dR = [J dv]x R``."""
-    theta = np.linalg.norm(v, axis=-1)[..., None, None]
-    K = np.zeros(v.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    small = theta < 1e-6
-    t = np.where(small, 1.0, theta)
-    a = np.where(small, 0.5, (1.0 - np.cos(t)) / t**2)
-    b = np.where(small, 1.0 / 6.0, (t - np.sin(t)) / t**3)
-    return np.eye(3) + a * K + b * (K @ K)
+    return _skew_series(v, lambda t: (1.0 - np.cos(t)) / t**2,
+                        lambda t: (t - np.sin(t)) / t**3, 0.5, 1.0 / 6.0, 1e-6)
 
 
 def _above() -> np.ndarray:
