@@ -214,7 +214,7 @@ def test_hierarchy_is_what_blender_reads(kickcap, tmp_path):
     assert sorted(nd["name"] for nd in nodes if nd["end"] is not None) == sorted(
         ["Head", "LeftHand", "RightHand", "LeftFoot", "RightFoot"])
     assert frame_time == pytest.approx(1 / 30)
-    assert len(values) == 5  # 3 frames at 15 fps held onto a 30 fps grid: t = 0 .. 2/15
+    assert len(values) == 5  # 3 frames at 15 fps onto a 30 fps grid: t = 0 .. 2/15
     body = Body.default()
     by_name = {nd["name"]: nd for nd in nodes}
     assert np.linalg.norm(by_name["LeftLowerArm"]["offset"]) == pytest.approx(body.upper_arm)
@@ -266,3 +266,18 @@ def test_export_errors_name_the_file(kickcap, tmp_path, capsys):
     write_recording(rec, np.zeros((0, 14, 3)))
     assert kickcap(["export", str(rec), "--bvh", str(tmp_path / "o.bvh")]) == 1
     assert "no frames" in capsys.readouterr().err
+
+
+def test_another_frame_rate_interpolates_between_frames(kickcap, tmp_path):
+    """Blender's default 24 fps: each grid time lies between two recorded frames; the
+    file at 24 fps passes between the 15 fps landmarks, not holding them."""
+    truth = studio_truth("walk", 2.0)
+    text, _ = export(kickcap, tmp_path, truth, "--fps", "24")
+    nodes, values, frame_time = read_bvh(text)
+    assert frame_time == pytest.approx(1 / 24) and len(values) == 1 + int(29 / 15 * 24)
+    fk = bvh_landmarks(text)
+    t = np.arange(len(fk)) / 24
+    expect = np.stack([np.stack([np.interp(t, np.arange(len(truth)) / 15, truth[:, j, k])
+                                 for k in range(3)], axis=-1) for j in range(14)], axis=1)
+    d = np.linalg.norm(fk - expect, axis=-1)
+    assert np.median(d) < 0.005, np.median(d)

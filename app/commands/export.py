@@ -43,8 +43,8 @@ def register(sub) -> None:
                    help="the direct retargeting (each bone aimed at its landmark) instead "
                         "of the fit")
     p.add_argument("--fps", type=float,
-                   help="frame rate of the BVH (default: the recording's; another rate "
-                        "samples and holds the recording's frames)")
+                   help="frame rate of the files (default: the recording's; another rate, "
+                        "e.g. Blender's 24, interpolates between the recording's frames)")
     p.add_argument("--body", help="body.yaml (default: the one beside the recording, as "
                                   "in a take directory, else configs/body.yaml)")
     add_smoothing_args(p, default_on=False)
@@ -95,7 +95,7 @@ def _cm(d: np.ndarray) -> str:
 
 
 def run(args) -> int:
-    from app.export.bvh import Convention, frame_indices, write_bvh
+    from app.export.bvh import Convention, resample, write_bvh
     from mocap.puppet.quality import consistent_landmarks, fit_distance, twist_excess
 
     if not (args.bvh or args.gltf):
@@ -109,10 +109,12 @@ def run(args) -> int:
     fps = args.fps if args.fps is not None else rec.fps
     if not fps > 0:
         raise InputError(f"--fps: expected a positive frame rate, got {fps}")
-    pick = frame_indices(rec.times, fps)
-    raw = positions = rec.positions[pick]
-    confidence = np.stack([rec.poses[i].confidence for i in pick])
-    times = rec.times[0] + np.arange(len(pick)) / fps
+    confidence = np.stack([p.confidence for p in rec.poses])
+    # onto the file's fixed rate: the frames as they are where they fall on it (the
+    # recording's own rate), else interpolated between the two around
+    times, raw, confidence = resample(rec.times, rec.positions, confidence, fps)
+    positions = raw
+    pick = times
     params = smoothing_params(args)
     if params is not None:
         smoother = OneEuro(params)

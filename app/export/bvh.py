@@ -191,3 +191,33 @@ def frame_indices(times: np.ndarray, fps: float) -> np.ndarray:
     n = int(np.floor((times[-1] - times[0]) * fps + tol)) + 1
     grid = times[0] + np.arange(n) / fps
     return np.searchsorted(times, grid + tol / fps, side="right") - 1
+
+
+def resample(times: np.ndarray, positions: np.ndarray, confidence: np.ndarray, fps: float
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A recording onto a fixed-rate grid by linear interpolation between the two frames
+    around each grid time (a landmark unknown in either is unknown; its confidence the
+    lower of the two). The grid runs from ``times[0]`` to ``times[-1]``.
+
+    Args:
+        times: (F,) float64 seconds, increasing.
+        positions: (F, 14, 3) float64 metres; confidence: (F, 14).
+    Returns:
+        grid times (K,), positions (K, 14, 3), confidences (K, 14).
+    """
+    times = np.asarray(times, dtype=np.float64)
+    tol = 1e-3
+    n = int(np.floor((times[-1] - times[0]) * fps + tol)) + 1
+    grid = times[0] + np.arange(n) / fps
+    hi = np.clip(np.searchsorted(times, grid - tol / fps, side="left"), 0, len(times) - 1)
+    lo = np.clip(hi - 1, 0, len(times) - 1)
+    span = times[hi] - times[lo]
+    w = np.where(span > 0, (grid - times[lo]) / np.where(span > 0, span, 1.0), 1.0)
+    w = np.clip(w, 0.0, 1.0)
+    on = w > 1.0 - 1e-9  # on a frame: that frame as it is (an unknown neighbour aside)
+    w3 = w[:, None, None]
+    between = (1.0 - w3) * positions[lo] + w3 * positions[hi]
+    pos = np.where(on[:, None, None], positions[hi], between)
+    conf = np.where(on[:, None], confidence[hi], np.minimum(confidence[lo], confidence[hi]))
+    conf = np.where(np.all(np.isfinite(pos), axis=-1), conf, 0.0)
+    return grid, pos, conf
