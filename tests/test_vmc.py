@@ -328,3 +328,20 @@ def test_lag_at_the_feet_during_a_walk_is_under_30mm(receiver):
           f"unsmoothed {np.median(fit_only) * 1000:.1f} mm")
     assert len(got) == len(walk)
     assert np.median(lag) < 0.03
+
+
+def test_background_sender_fits_and_sends_from_its_own_process(receiver):
+    """The stream's sender beside a live engine: a real second process, real UDP."""
+    from app.export.vmc import BackgroundSender
+
+    sk = Skeleton.from_body(BODY)
+    sender = BackgroundSender(sk, "127.0.0.1", receiver.getsockname()[1], queue=16)
+    assert sender.process.pid != __import__("os").getpid()
+    for f in range(5):
+        sender.send(Pose(t_pose(), np.ones(14), t=f / 15, frame=f))
+    sender.close()
+    assert sender.frames == 5 and sender.skipped == 0 and sender.untrusted == 0
+    msgs = messages(drain(receiver))
+    assert [m.params[0] for m in msgs if m.address == "/VMC/Ext/T"] == pytest.approx(
+        [f / 15 for f in range(5)])
+    assert len([m for m in msgs if m.address == "/VMC/Ext/Bone/Pos"]) == 5 * len(BONES)

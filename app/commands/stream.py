@@ -209,7 +209,7 @@ def make_source(kind: str, arg: str | None, args, clock):
 
 
 def run(args) -> int:
-    from app.export.vmc import VmcSender, parse_target, run_stream
+    from app.export.vmc import BackgroundSender, VmcSender, parse_target, run_stream
     from app.live.loop import RealClock
     from mocap.puppet import Skeleton
 
@@ -217,10 +217,13 @@ def run(args) -> int:
     kind, arg = parse_source(args)
     clock = RealClock()
     source, body = make_source(kind, arg, args, clock)
-    sender = VmcSender.udp(Skeleton.from_body(body), host, port,
-                           smoothing=smoothing_params(args),
-                           bone_positions=args.bone_positions,
-                           fit=False if args.direct else None)
+    options = dict(smoothing=smoothing_params(args), bone_positions=args.bone_positions,
+                   fit=False if args.direct else None)
+    skeleton = Skeleton.from_body(body)
+    if kind == "take":  # nothing else to run: the fit in this process
+        sender = VmcSender.udp(skeleton, host, port, **options)
+    else:  # the engine here, the fit and the sending on the other core
+        sender = BackgroundSender(skeleton, host, port, **options)
     print(f"streaming VMC to {host}:{port} from {kind}{' ' + arg if arg else ''} at "
           f"{args.fps} fps{' (smoothed)' if args.smooth else ''}; Ctrl-C stops",
           file=sys.stderr)
@@ -231,7 +234,9 @@ def run(args) -> int:
         source.close()
         sender.close()
         dropped = f", {stats.dropped} dropped" if stats is not None else ""
+        busy = getattr(sender, "skipped", 0)
+        skipped = f", {busy} skipped by the busy sender" if busy else ""
         print(f"sent {sender.frames} frames in {sender.bundles} bundles "
               f"({sender.bytes} bytes{dropped}, {sender.failed} refused; "
-              f"{sender.untrusted} sent as not tracked)")
+              f"{sender.untrusted} sent as not tracked{skipped})")
     return 0

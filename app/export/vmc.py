@@ -224,6 +224,69 @@ class VmcSender:
             sock.close()
 
 
+COUNTERS = ("frames", "bundles", "bytes", "failed", "held", "untrusted")
+
+
+def _sender_process(skeleton, host, port, kwargs, inbox, outbox) -> None:
+    """The worker of :class:`BackgroundSender`: retarget and send what arrives."""
+    sender = VmcSender.udp(skeleton, host, port, **kwargs)
+    outbox.put("ready")
+    try:
+        while (pose := inbox.get()) is not None:
+            sender.send(pose)
+    finally:
+        sender.close()
+        outbox.put({k: getattr(sender, k) for k in COUNTERS})
+
+
+class BackgroundSender:
+    """A :class:`VmcSender` in a process of its own, so that the fit runs on another
+    core than the engine: :meth:`send` hands the pose over and returns at once.
+
+    A pose that finds ``queue`` poses still waiting is skipped (counted in
+    ``skipped``): the receiver gets the freshest poses, late by at most the queue.
+    The counters (frames, bundles, bytes, failed, held, untrusted) are the worker's,
+    read back by :meth:`close`.
+    """
+
+    def __init__(self, skeleton: Skeleton, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 queue: int = 3, **kwargs) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")  # no fork of the parent's GL contexts and threads
+        self.inbox, self.outbox = ctx.Queue(queue), ctx.Queue()
+        self.process = ctx.Process(target=_sender_process, daemon=True, name="kickcap-vmc",
+                                   args=(skeleton, host, port, kwargs, self.inbox, self.outbox))
+        self.process.start()
+        if self.outbox.get(timeout=120) != "ready":
+            raise RuntimeError("VMC sender process did not start")
+        self.skipped = 0
+        for k in COUNTERS:
+            setattr(self, k, 0)
+
+    def send(self, pose: Pose) -> None:
+        import queue
+
+        try:
+            self.inbox.put_nowait(pose)
+        except queue.Full:
+            self.skipped += 1
+
+    def close(self) -> None:
+        if self.process is None:
+            return
+        self.inbox.put(None)
+        try:
+            counts = self.outbox.get(timeout=30)
+            for k in COUNTERS:
+                setattr(self, k, counts[k])
+        finally:
+            self.process.join(timeout=10)
+            if self.process.is_alive():
+                self.process.kill()
+            self.process = None
+
+
 def run_stream(source, sender: VmcSender, clock, fps: int = 15, frames: int | None = None,
                realtime: bool = True):
     """Stream ``source`` through ``sender`` on the fixed-rate loop (:mod:`app.live.loop`).
