@@ -281,3 +281,19 @@ def test_another_frame_rate_interpolates_between_frames(kickcap, tmp_path):
                                  for k in range(3)], axis=-1) for j in range(14)], axis=1)
     d = np.linalg.norm(fk - expect, axis=-1)
     assert np.median(d) < 0.005, np.median(d)
+
+
+def test_the_recording_rate_keeps_every_frame_as_it_is():
+    """On the recording's own rate, with times rounded as recordings keep them, no frame
+    is blended with its neighbour (an unknown neighbour would wipe it out)."""
+    from app.export.bvh import resample
+
+    t = np.round(np.arange(6) / 15, 6)
+    p = np.random.default_rng(0).normal(size=(6, 14, 3))
+    p[2, 3] = np.nan
+    c = np.where(np.isfinite(p).all(axis=-1), 0.9, 0.0)
+    grid, q, cq = resample(t, p, c, 15)
+    assert len(grid) == 6
+    seen = ~np.isnan(p)
+    assert np.array_equal(np.isnan(q), ~seen) and np.allclose(q[seen], p[seen])
+    assert np.array_equal(cq, c)

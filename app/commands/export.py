@@ -19,7 +19,7 @@ import numpy as np
 from mocap.errors import InputError
 from mocap.model import Body, Recording
 from mocap.puppet import OneEuro, OneEuroParams
-from mocap.puppet.retarget import Skeleton, forward, landmarks, retarget
+from mocap.puppet.retarget import Skeleton, retarget
 
 
 def register(sub) -> None:
@@ -82,19 +82,14 @@ def choose_body(poses: Path, body_path: str | None) -> tuple[Body, str]:
     return Body.default(), "configs/body.yaml"
 
 
-def fk_distance(skeleton: Skeleton, motion, positions: np.ndarray) -> np.ndarray:
-    """(K,) float64 metres: |FK landmark - input landmark| over every known landmark."""
-    W, P = forward(skeleton, motion.root, motion.local)
-    d = np.linalg.norm(landmarks(skeleton, W, P) - positions, axis=-1)
-    return d[np.isfinite(d)]
-
-
 def _cm(d: np.ndarray) -> str:
     return (f"median {100 * np.median(d):.2f} cm, p95 {100 * np.percentile(d, 95):.2f} cm, "
             f"max {100 * d.max():.2f} cm over {len(d)} landmarks")
 
 
 def run(args) -> int:
+    from tqdm import tqdm
+
     from app.export.bvh import Convention, resample, write_bvh
     from mocap.puppet.quality import consistent_landmarks, fit_distance, twist_excess
 
@@ -114,13 +109,11 @@ def run(args) -> int:
     # recording's own rate), else interpolated between the two around
     times, raw, confidence = resample(rec.times, rec.positions, confidence, fps)
     positions = raw
-    pick = times
     params = smoothing_params(args)
     if params is not None:
         smoother = OneEuro(params)
         positions = np.stack([smoother(p, t) for p, t in zip(positions, times, strict=True)])
     skeleton = Skeleton.from_body(body)
-    from tqdm import tqdm
 
     def bar(frames):
         return tqdm(frames, desc="fitting", unit="frame", leave=False,
@@ -132,14 +125,14 @@ def run(args) -> int:
     extras = ", smoothed" if params else ""
     if args.bvh:
         out = write_bvh(args.bvh, skeleton, motion, fps, conv)
-        print(f"{out}: {len(pick)} frames at {fps:g} fps from {path} (body {body_src}, {how}"
+        print(f"{out}: {len(times)} frames at {fps:g} fps from {path} (body {body_src}, {how}"
               f"{extras}; facing {conv.forward.upper()}, {conv.units}, {conv.rest.upper()}-pose "
               f"rest)")
     if args.gltf:
         from app.export.gltf import write_glb
 
         out = write_glb(args.gltf, skeleton, motion)
-        print(f"{out}: {len(pick)} frames from {path} (body {body_src}, {how}{extras}; "
+        print(f"{out}: {len(times)} frames from {path} (body {body_src}, {how}{extras}; "
               f"glTF: Y up, facing +Z, metres)")
     held_frames = int(np.count_nonzero(motion.held.any(axis=1) | motion.root_held))
     print(f"  frames with a held bone (NaN landmarks): {held_frames}")

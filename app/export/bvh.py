@@ -214,7 +214,7 @@ def resample(times: np.ndarray, positions: np.ndarray, confidence: np.ndarray, f
     span = times[hi] - times[lo]
     w = np.where(span > 0, (grid - times[lo]) / np.where(span > 0, span, 1.0), 1.0)
     w = np.clip(w, 0.0, 1.0)
-    on = w > 1.0 - 1e-9  # on a frame: that frame as it is (an unknown neighbour aside)
+    on = np.abs(times[hi] - grid) <= tol / fps  # on a frame: that frame as it is
     w3 = w[:, None, None]
     between = (1.0 - w3) * positions[lo] + w3 * positions[hi]
     pos = np.where(on[:, None, None], positions[hi], between)

@@ -194,6 +194,24 @@ def left_jacobian(v: np.ndarray) -> np.ndarray:
                         lambda t: (t - np.sin(t)) / t**3, 0.5, 1.0 / 6.0, 1e-6)
 
 
+def _penalty_rows(L: Layout, prm: FitParams) -> tuple[np.ndarray, np.ndarray]:
+    """The penalties, linear in the parameters: rows ``A`` of ``A @ x - a`` (swing and
+    twist steps, collar swings, hinge steps), and which parameters are hinge angles
+    (their penalty is on the change from the last frame's: ``a = A @ x_prev`` there)."""
+    swing_idx = np.array([[i, i + 1] for i in L.swing.values()]).ravel()
+    hinge_idx = np.array(list(L.hinge.values()))
+    A = np.zeros((3 * len(L.free) + len(swing_idx) + len(hinge_idx), L.n))
+    r = 0
+    for i in L.free.values():
+        for k, wt in enumerate((prm.swing_weight, prm.swing_weight, prm.twist_weight)):
+            A[r, i + k], r = wt, r + 1
+    for i in swing_idx:
+        A[r, i], r = prm.collar_weight, r + 1
+    for i in hinge_idx:
+        A[r, i], r = prm.hinge_weight, r + 1
+    return A, np.isin(np.arange(L.n), hinge_idx)
+
+
 def _above() -> np.ndarray:
     """(19, 19) bool: ``[a, b]`` when bone ``a`` is ``b`` or one of its ancestors."""
     out = np.eye(len(BONES), dtype=bool)
@@ -272,6 +290,7 @@ class Fitter:
         self.prm = params or FitParams()
         self.layout = Layout(self.prm)
         self._free_bones = np.array([B[n] for n in FREE])
+        self._penalties, self._is_hinge = _penalty_rows(self.layout, self.prm)
         self._movers = _movers()
         self._dirs = bone_directions(skeleton)
         self._above = _above()
@@ -418,19 +437,8 @@ class Fitter:
             start[L.root] = init_root
             starts.append(clip(start))
 
-        swing_idx = np.array([[i, i + 1] for i in L.swing.values()]).ravel()
-        hinge_idx = np.array(list(L.hinge.values()))
-        # the penalties are linear in x: rows A @ x - a
-        A = np.zeros((3 * len(FREE) + len(swing_idx) + len(hinge_idx), L.n))
-        r = 0
-        for i in L.free.values():
-            for k, wt in enumerate((prm.swing_weight, prm.swing_weight, prm.twist_weight)):
-                A[r, i + k], r = wt, r + 1
-        for i in swing_idx:
-            A[r, i], r = prm.collar_weight, r + 1
-        for i in hinge_idx:
-            A[r, i], r = prm.hinge_weight, r + 1
-        a = A @ np.where(np.isin(np.arange(L.n), hinge_idx), x_prev, 0.0)
+        A = self._penalties
+        a = A @ np.where(self._is_hinge, x_prev, 0.0)
         wl = w[:, :, None]
 
         last: list = [None, None]
