@@ -33,7 +33,8 @@ def register(sub) -> None:
                                   "with the animation")
     p.add_argument("--forward", choices=list(FORWARDS), default=d.forward,
                    help="BVH: the axis the rest pose faces (default: %(default)s, as CMU and "
-                        "Mixamo files)")
+                        "Mixamo files; write --forward=-z for the other, kickcap's world "
+                        "unturned in Blender)")
     p.add_argument("--units", choices=list(UNITS), default=d.units,
                    help="BVH: length unit (default: %(default)s; Blender: import with "
                         "Scale 0.01)")
