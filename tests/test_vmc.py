@@ -345,3 +345,37 @@ def test_background_sender_fits_and_sends_from_its_own_process(receiver):
     assert [m.params[0] for m in msgs if m.address == "/VMC/Ext/T"] == pytest.approx(
         [f / 15 for f in range(5)])
     assert len([m for m in msgs if m.address == "/VMC/Ext/Bone/Pos"]) == 5 * len(BONES)
+
+
+def test_stream_from_the_studio_plays_its_footage_through_the_engine(kickcap, receiver, capsys):
+    """``--source studio``: footage rendered ahead (into the test's cache), the engine in
+    this process, the fit and the sending in another; real sockets."""
+    import threading
+
+    got = []
+    stop = threading.Event()
+
+    def read():
+        receiver.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                got.append(receiver.recv(65536))
+            except TimeoutError:
+                continue
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    try:
+        port = receiver.getsockname()[1]
+        assert kickcap(["stream", "--vmc", f"127.0.0.1:{port}", "--source", "studio",
+                        "--frames", "8", "--program", "walk"]) == 0
+    finally:
+        stop.set()
+        reader.join()
+    out = capsys.readouterr().out
+    sent = int(out.split("sent ")[1].split(" frames")[0])
+    times = [m.params[0] for m in messages(got) if m.address == "/VMC/Ext/T"]
+    assert sent >= 1 and len(times) == sent
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))
+    bones = [m.params[0] for m in messages(got) if m.address == "/VMC/Ext/Bone/Pos"]
+    assert bones[:len(BONES)] == list(BONES)

@@ -4,14 +4,17 @@ Sources (``--source KIND [ARG]``):
 
 - ``take TAKE_DIR``: replay the take's ``truth.jsonl`` (or ``--poses FILE``, any pose
   recording) at the 15 fps clock; ``--loop`` repeats it.
-- ``studio``: the virtual studio (``app.studio.Studio``) rendered live and seen
-  through the engine (``mocap.engine.engine.Engine``), the rig ``configs/studio.yaml``.
+- ``studio``: the virtual studio (``app.studio.Studio``) seen through the engine
+  (``mocap.engine.engine.Engine``), the rig ``configs/studio.yaml``; its footage is
+  rendered ahead (``--frames`` of it, else a minute; cached) and played as live
+  cameras, or with ``--studio-live`` rendered frame by frame.
 - ``rig RIG.yaml``: live cameras (each camera's ``device``) through the engine; the
   empty scene is taken from ``--background DIR`` or captured at start.
 
 Bundles go to ``--vmc`` (default 127.0.0.1:39539, the VMC receivers' port); the
 conversion to Unity's axes is in :mod:`app.export.vmc`. One Euro smoothing is on (see
-``--no-smooth``, ``--min-cutoff``, ``--beta``).
+``--no-smooth``, ``--min-cutoff``, ``--beta``). With the engine running, the fit and
+the sending run in a process of their own (:class:`app.export.vmc.BackgroundSender`).
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from mocap.errors import InputError
 from mocap.model import Body, Pose, Recording
 
 STUDIO_RIG = Path(__file__).resolve().parents[2] / "configs" / "studio.yaml"
+STUDIO_SECONDS = 60.0
+"""How much studio footage ``--source studio`` renders ahead without ``--frames``."""
 KINDS = ("take", "studio", "rig")
 
 
@@ -97,8 +102,14 @@ def _engine_class():
     return Engine
 
 
-def studio_source(body: Body, program: str, seed: int, rig_path: str | None) -> EngineSource:
-    """The virtual studio seen through the engine (both imported only now)."""
+def studio_source(body: Body, program: str, seed: int, rig_path: str | None,
+                  seconds: float | None = None, live: bool = False) -> EngineSource:
+    """The virtual studio seen through the engine (both imported only now).
+
+    By default the studio's footage (``seconds`` of it) is rendered ahead, once and
+    cached, and played as live cameras (:mod:`app.live.footage`), as ``kickcap demo``
+    does: real cameras cost the computer nothing. ``live`` renders each frame as it is
+    needed instead, on the engine's core."""
     from mocap.model import Rig
 
     try:
@@ -108,6 +119,22 @@ def studio_source(body: Body, program: str, seed: int, rig_path: str | None) -> 
                                 f"cannot be imported: {err}") from None
     Engine = _engine_class()
     rig = Rig.load(rig_path or STUDIO_RIG)
+    if not live:
+        from app.live import footage
+
+        player = footage.TakePlayer(footage.prepare(rig, body, program, seed,
+                                                    (seconds or STUDIO_SECONDS) + 1 / rig.fps))
+        ended = [False]
+
+        def play(index: int):
+            try:
+                return player(index)
+            except EOFError:
+                ended[0] = True
+                return None
+
+        engine = Engine(rig, body, player.backgrounds())
+        return EngineSource(engine, play, player.close, lambda: ended[0])
     studio = Studio(rig, body, program=program, seed=seed)
     engine = Engine(rig, body, studio.backgrounds())
 
@@ -158,6 +185,10 @@ def register(sub) -> None:
                    "(default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="studio noise seed")
     p.add_argument("--studio-rig", help="the studio's rig (default: configs/studio.yaml)")
+    p.add_argument("--studio-live", action="store_true",
+                   help="render the studio frame by frame as it plays (default: its footage "
+                        f"is rendered ahead, --frames or {STUDIO_SECONDS:g} s of it, cached "
+                        "in ~/.cache/kickcap, and played as live cameras)")
     p.add_argument("--background", help="folder of <camera>.png empty-scene plates (rig)")
     p.add_argument("--fps", type=int, default=15, help="the clock (default: %(default)s)")
     p.add_argument("--frames", type=int, help="stop after this many frames")
@@ -204,7 +235,9 @@ def make_source(kind: str, arg: str | None, args, clock):
                           f"--poses FILE)")
         return ReplaySource(Recording.load(path), args.fps, loop=args.loop), body
     if kind == "studio":
-        return studio_source(body, args.program, args.seed, args.studio_rig), body
+        seconds = None if args.frames is None else args.frames / args.fps
+        return studio_source(body, args.program, args.seed, args.studio_rig, seconds,
+                             live=args.studio_live), body
     return rig_source(arg, body, args.background, clock), body
 
 
