@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from app.export.bvh import AXES_PLUS_Z as AXES
 from mocap.puppet import BONES, PARENT, Motion, Skeleton
+from mocap.puppet.retarget import forward
 
 END_NODES = {"Head": "HeadTop", "LeftHand": "LeftHandTip", "RightHand": "RightHandTip",
              "LeftFoot": "LeftToeTip", "RightFoot": "RightToeTip"}
@@ -51,10 +52,7 @@ def quaternions(motion: Motion) -> np.ndarray:
 
 def rest_positions(skeleton: Skeleton) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Joint positions (19, 3) and end sites (name -> (3,)) at rest, kickcap world."""
-    P = np.zeros((len(BONES), 3))
-    P[0] = skeleton.rest_hips
-    for b in range(1, len(BONES)):
-        P[b] = P[PARENT[b]] + skeleton.offsets[b]
+    _, P = forward(skeleton, skeleton.rest_hips, np.tile(np.eye(3), (len(BONES), 1, 1)))
     ends = {name: P[BONES.index(name)] + e for name, e in skeleton.ends.items()}
     return P, ends
 

@@ -47,7 +47,6 @@ from mocap.errors import InputError
 from mocap.model import Pose
 from mocap.model.pose import J as JI
 from mocap.puppet import BONES, OneEuro, OneEuroParams, Retargeter, Skeleton
-from mocap.puppet.retarget import forward, landmarks
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 39539
@@ -100,17 +99,16 @@ MAX_FIT_M = 0.05
 _TRUNK = [JI[n] for n in ("l_hip", "r_hip", "l_shoulder", "r_shoulder")]
 
 
-def trusted(skeleton: Skeleton, positions: np.ndarray, root: np.ndarray, local: np.ndarray,
-            min_known: int = MIN_KNOWN, max_fit_m: float = MAX_FIT_M) -> bool:
+def trusted(positions: np.ndarray, fitted: np.ndarray, min_known: int = MIN_KNOWN,
+            max_fit_m: float = MAX_FIT_M) -> bool:
     """Whether a frame's pose may be shown as tracked: the trunk's four landmarks and at
-    least ``min_known`` landmarks known, and the fitted skeleton's landmarks within
-    ``max_fit_m`` metres (median) of the known ones."""
+    least ``min_known`` landmarks known, and the fitted skeleton's landmarks ``fitted``
+    (14, 3) within ``max_fit_m`` metres (median) of the known ones."""
     p = np.asarray(positions, dtype=np.float64)
     known = np.all(np.isfinite(p), axis=1)
     if known.sum() < min_known or not known[_TRUNK].all():
         return False
-    fk = landmarks(skeleton, *forward(skeleton, root, local))
-    return bool(np.median(np.linalg.norm(fk[known] - p[known], axis=1)) <= max_fit_m)
+    return bool(np.median(np.linalg.norm(fitted[known] - p[known], axis=1)) <= max_fit_m)
 
 
 def frame_messages(
@@ -203,7 +201,7 @@ class VmcSender:
         if self.smoother is not None:
             positions = self.smoother(positions, pose.t)
         root, local, held, _ = self.retargeter(positions, pose.confidence)
-        tracking = trusted(self.skeleton, positions, root, local)
+        tracking = trusted(positions, self.retargeter.landmarks)
         self.untrusted += int(not tracking)
         bundles = pack(frame_messages(self.skeleton, root, local, pose.t, tracking,
                                       self.bone_positions), self.max_bytes)
@@ -243,8 +241,8 @@ class BackgroundSender:
     """A :class:`VmcSender` in a process of its own, so that the fit runs on another
     core than the engine: :meth:`send` hands the pose over and returns at once.
 
-    A pose that finds ``queue`` poses still waiting is skipped (counted in
-    ``skipped``): the receiver gets the freshest poses, late by at most the queue.
+    A pose that finds ``queue`` poses still waiting is not sent (counted in
+    ``skipped``), so what the receiver gets is late by at most the queue.
     The counters (frames, bundles, bytes, failed, held, untrusted) are the worker's,
     read back by :meth:`close`.
     """

@@ -300,8 +300,7 @@ class Fitter:
         self.prev: np.ndarray | None = None  # (19, 3, 3) last fitted local rotations
         self.prev_root: np.ndarray | None = None
         self.prev_world: np.ndarray | None = None  # (19, 3, 3) its world rotations
-        self.cost = 0.0
-        self.nfev = 0
+        self.landmarks = np.full((len(JOINTS), 3), np.nan)  # (14, 3) at the last fit
 
     def reset(self) -> None:
         self.prev = self.prev_root = self.prev_world = None
@@ -505,9 +504,9 @@ class Fitter:
             if best.cost <= 0.5 * prm.good_enough_m**2 * len(JOINTS):
                 break  # the direct start was good: no second try
         root, local = self.unpack(best.x[None], ref, bases)
-        self.nfev += best.nfev
-        self.prev, self.prev_root, self.cost = local[0], root[0], float(best.cost)
-        self.prev_world = forward(sk, root[0], local[0])[0]
+        self.prev, self.prev_root = local[0], root[0]
+        W, P = forward(sk, root[0], local[0])
+        self.prev_world, self.landmarks = W, landmarks(sk, W, P)
         return root[0].copy(), local[0].copy()
 
 

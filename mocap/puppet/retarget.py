@@ -444,11 +444,12 @@ class Retargeter:
     """
 
     def __init__(self, skeleton: Skeleton, fit=None) -> None:
-        from mocap.puppet.fit import Fitter
+        from mocap.puppet.fit import Fitter, fit_weights
 
         self.skeleton = skeleton
         self.state = RetargetState()
         self.fitter = None if fit is False else Fitter(skeleton, fit)
+        self._weights = fit_weights
 
     def reset(self) -> None:
         self.state = RetargetState()
@@ -463,11 +464,14 @@ class Retargeter:
             positions, self.skeleton, self.state
         )
         if self.fitter is not None:
-            from mocap.puppet.fit import fit_weights
-
             p = np.asarray(positions, dtype=np.float64).reshape(len(JOINTS), 3)
-            root, local = self.fitter(p, fit_weights(confidence, p), root, local)
+            root, local = self.fitter(p, self._weights(confidence, p), root, local)
         return root, local, held, root_held
+
+    @property
+    def landmarks(self) -> np.ndarray:
+        """(14, 3) float64 metres: the skeleton's landmarks in the last frame's pose."""
+        return self.fitter.landmarks if self.fitter is not None else self.state.fk
 
 
 def retarget(positions: np.ndarray, times: np.ndarray, skeleton: Skeleton,
