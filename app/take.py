@@ -268,6 +268,14 @@ class Take:
     def __len__(self) -> int:
         return self.frame_count
 
+    def reader(self, name: str):
+        """``read(i) -> image or None`` for one camera's frames, ``i`` increasing (a
+        camera node reads only its own); ``read.release()`` where it holds a file."""
+        if name not in self.sources:
+            raise TakeError(f"{self.dir}: no camera '{name}' (cameras: "
+                            f"{', '.join(self.sources)})")
+        return _reader(self.sources[name])
+
 
 def _check_size(path: Path, size, rig: Rig, name: str) -> None:
     w, h = rig[name].size
@@ -306,11 +314,18 @@ def _probe(root: Path, name: str) -> tuple[Path, int, tuple[int, int]]:
 
 
 class _VideoReader:
+    """Frame ``i`` of a video, read forward (frames skipped are grabbed, not decoded
+    into images; going back is not supported)."""
+
     def __init__(self, path: Path) -> None:
         self.cap = cv2.VideoCapture(str(path))
+        self.next = 0
 
     def __call__(self, i: int) -> np.ndarray | None:
+        while self.next < i and self.cap.grab():
+            self.next += 1
         ok, img = self.cap.read()
+        self.next += 1
         return img if ok else None
 
     def release(self) -> None:

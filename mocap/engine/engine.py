@@ -84,6 +84,20 @@ class Diagnostics:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+def rig_hints(rig: Rig, positions: np.ndarray) -> dict[str, dict]:
+    """A pose's features projected into every view: {camera: {feature: (2,) pixel or
+    None}}, the analysis hints (all views in one projection: what
+    :func:`mocap.views.analyzer.view_hints` does camera by camera; a camera node takes
+    its own camera's, to analyse exactly as the engine does)."""
+    px = rig.project(positions[[JI[n] for n in SIDE_FEATURES]])  # (C, 5, 2)
+    out = {}
+    for cam, p in zip(rig, px, strict=True):
+        names = TOP_FEATURES if cam.role == "top" else SIDE_FEATURES
+        out[cam.name] = {n: q if np.all(np.isfinite(q)) else None
+                         for n, q in zip(SIDE_FEATURES, p, strict=True) if n in names}
+    return out
+
+
 class Engine:
     """The multi-view pose engine (thin state around the pure functions).
 
@@ -158,16 +172,7 @@ class Engine:
 
     def _hints(self) -> dict[str, dict]:
         """The previous pose projected into every view (none before the first pose)."""
-        if self.previous is None:
-            return {}
-        # all views in one projection (what view_hints does camera by camera)
-        px = self.rig.project(self.previous[[JI[n] for n in SIDE_FEATURES]])  # (C, 5, 2)
-        out = {}
-        for cam, p in zip(self.rig, px, strict=True):
-            names = TOP_FEATURES if cam.role == "top" else SIDE_FEATURES
-            out[cam.name] = {n: q if np.all(np.isfinite(q)) else None
-                             for n, q in zip(SIDE_FEATURES, p, strict=True) if n in names}
-        return out
+        return {} if self.previous is None else rig_hints(self.rig, self.previous)
 
     def _trunk_start(self, mid_hip: np.ndarray | None = None) -> np.ndarray | None:
         """Where the hull's trunk search starts: the last torso, else above the

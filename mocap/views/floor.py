@@ -94,7 +94,8 @@ class FloorTest:
 
     Args:
         rig: the cameras; the floor is their world's ``z = 0``.
-        plates: {camera: (H, W, 3) uint8 BGR} the empty scene.
+        plates: {camera: (H, W, 3) uint8 BGR} the empty scene; a camera node passes
+            its own camera's only (it judges that view alone, from the others' blocks).
         margin: the least darkening (a share of the brightness) a block must show to
             differ; the image's own brightness spread raises it.
         chroma_k: a block differs in colour beyond ``chroma_k`` times the image's
@@ -114,7 +115,8 @@ class FloorTest:
         self.reach = reach if reach is not None else max(
             float(np.linalg.norm(c.center[:2])) for c in rig)
         self._plates, self._inv, self._sub = {}, {}, {}
-        for cam in rig:
+        own = [cam for cam in rig if cam.name in plates]
+        for cam in own:
             plate = np.asarray(plates[cam.name])
             p = _small(plate)
             self._plates[cam.name] = p
@@ -124,7 +126,7 @@ class FloorTest:
             self._sub[cam.name] = (q, (1.0 / (q * q).sum(axis=2)).astype(np.float32))
         self._maps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
         self._floor: dict[str, np.ndarray] = {}
-        for cam in rig:
+        for cam in own:
             grid = _grid(cam)
             d = cam._directions(grid.reshape(-1, 2))
             down = (d[:, 2] < -1e-6) & (d[:, 2] > -self.STEEP)
@@ -145,35 +147,41 @@ class FloorTest:
 
     def __call__(self, images: Mapping[str, np.ndarray | None]) -> dict[str, Verdict]:
         """{camera: Verdict} for the cameras with an image in ``images``."""
-        differs, stats = {}, {}
-        for name, image in images.items():
-            if image is None:
+        marks = {name: self.marks(name, image) for name, image in images.items()
+                 if image is not None}
+        differs = {name: m[0] for name, m in marks.items()}
+        return {name: self.verdict(name, m, differs) for name, m in marks.items()}
+
+    def marks(self, name: str, image: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """One view's own half of the test: its blocks that differ from the background
+        (uint8, 255 = differs, dilated by a shadow's soft edge) and the frame's gain and
+        its spread. A camera node sends the blocks to the others (a few kB)."""
+        small = _small(image)
+        alpha, chroma2 = _ratio(small, self._plates[name], self._inv[name])
+        a_sub, c_sub = _ratio(image[3::7, 3::7].astype(np.float32) + 1.0, *self._sub[name])
+        gain = float(np.median(a_sub))
+        spread = 1.4826 * float(np.median(np.abs(a_sub - gain)))
+        noise = float(np.median(c_sub))
+        # (a block averages its pixels' noise, but not compression's blocky errors:
+        # the thresholds of single pixels, the darkening's least margin halved)
+        darker = alpha < gain * (1.0 - max(self.margin, 3.0 * spread))
+        other = chroma2 > self.chroma_k**2 * noise
+        d = (darker | other | (alpha > gain * 1.25)).astype(np.uint8) * 255
+        return cv2.dilate(d, np.ones((5, 5), np.uint8)), gain, spread  # a shadow's soft edge
+
+    def verdict(self, name: str, marks: tuple[np.ndarray, float, float],
+                differs: Mapping[str, np.ndarray]) -> Verdict:
+        """One view's verdict from its own :meth:`marks` and the other views' blocks
+        (``differs``: camera -> blocks; a view missing there gives no word)."""
+        own, gain, spread = marks
+        floor = self._floor[name]
+        contra = np.zeros(floor.shape, bool)
+        for other, (mx, my) in self._maps[name].items():
+            if other not in differs:
                 continue
-            small = _small(image)
-            alpha, chroma2 = _ratio(small, self._plates[name], self._inv[name])
-            a_sub, c_sub = _ratio(image[3::7, 3::7].astype(np.float32) + 1.0, *self._sub[name])
-            gain = float(np.median(a_sub))
-            spread = 1.4826 * float(np.median(np.abs(a_sub - gain)))
-            noise = float(np.median(c_sub))
-            stats[name] = (gain, spread)
-            # (a block averages its pixels' noise, but not compression's blocky errors:
-            # the thresholds of single pixels, the darkening's least margin halved)
-            darker = alpha < gain * (1.0 - max(self.margin, 3.0 * spread))
-            other = chroma2 > self.chroma_k**2 * noise
-            d = (darker | other | (alpha > gain * 1.25)).astype(np.uint8) * 255
-            differs[name] = cv2.dilate(d, np.ones((5, 5), np.uint8))  # a shadow's soft edge
-        out = {}
-        for name, (gain, spread) in stats.items():
-            floor = self._floor[name]
-            contra = np.zeros(floor.shape, bool)
-            for other, (mx, my) in self._maps[name].items():
-                if other not in differs:
-                    continue
-                seen = cv2.remap(differs[other], mx, my, cv2.INTER_NEAREST,
-                                 borderMode=cv2.BORDER_CONSTANT, borderValue=128)
-                contra |= seen == 0
-            # only where this view itself differs: the rest is background to begin with
-            blocks = np.where(floor & contra & (differs[name] > 0), np.uint8(PERSON),
-                              np.uint8(UNKNOWN))
-            out[name] = Verdict(blocks, gain, spread)
-        return out
+            seen = cv2.remap(differs[other], mx, my, cv2.INTER_NEAREST,
+                             borderMode=cv2.BORDER_CONSTANT, borderValue=128)
+            contra |= seen == 0
+        # only where this view itself differs: the rest is background to begin with
+        blocks = np.where(floor & contra & (own > 0), np.uint8(PERSON), np.uint8(UNKNOWN))
+        return Verdict(blocks, gain, spread)

@@ -1,0 +1,350 @@
+"""One camera's node: capture, the per-camera analysis, and its records on the wire.
+
+The paper's HPM (a side camera's PC) and TPM (the top camera's). Per frame, a node
+
+1. takes its camera's frame and stamps it with its capture time (its own clock);
+2. marks the blocks that differ from its background and sends them to the other nodes
+   (``camera/<name>/floor``), then waits a moment for theirs of the same frame: the
+   cross-view shadow test (:mod:`mocap.views.floor`) judges this view from the
+   others' blocks, as the engine does with every image at hand;
+3. analyses the frame (:class:`mocap.views.analyzer.ViewAnalyzer`: silhouette,
+   contour, features; the top camera's region and axis), its hints the last fused
+   pose projected into this view, and sends the record (``camera/<name>/record``).
+
+Before the first frame it asks the fusion to join (wire version, the rig's digest,
+the camera), declares its liveliness token, and keeps an estimate of the fusion's
+clock minus its own (the query with the least round trip of the last few, NTP's
+rule), which goes with every record.
+
+Frames come from a live device (its newest frame at the rig's rate) or a take's
+video of this camera. A take plays on the fusion's clock: frame ``k`` is due at the
+session's epoch + ``k / fps`` and is stamped so; a node that falls behind skips to
+the frame due now, as a camera would. With ``lockstep`` it analyses frame ``k`` only
+once the pose of frame ``k - 1`` has come back (and waits for every live node's
+blocks): the cluster then gives the engine's own poses, frame for frame.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.nodes import wire
+from mocap.engine.engine import rig_hints
+from mocap.model import Rig
+from mocap.views import Background, ViewAnalyzer
+from mocap.views.floor import FloorTest
+
+
+class Refused(RuntimeError):
+    """The fusion said no (the reason is the message)."""
+
+
+@dataclass
+class NodeStats:
+    frames: int = 0
+    skipped: int = 0
+    floor_waits_ms: list[float] = field(default_factory=list)
+    floor_missing: int = 0
+    offset_ms: float = float("nan")
+    rtt_ms: float = float("nan")
+
+
+class CameraNode:
+    """The node of camera ``camera`` (see the module's docstring).
+
+    Args:
+        rig, rig_id: the rig and its name in the key expressions.
+        plate: the camera's empty-scene image.
+        session: an open Zenoh session (a client of the fusion).
+        clock: ``() -> seconds``, the node's wall clock (``time.time``).
+        floor_test: take part in the cross-view shadow test (as the engine's default).
+        floor_wait_s: how long to wait for the other nodes' blocks of a frame.
+    """
+
+    def __init__(self, rig: Rig, rig_id: str, camera: str, plate: np.ndarray, session,
+                 clock=time.time, floor_test: bool = True, floor_wait_s: float = 0.03,
+                 lockstep: bool = False, say=print) -> None:
+        self.rig, self.camera, self.cam = rig, camera, rig[camera]
+        self.keys = wire.Keys(rig_id)
+        self.session, self.clock, self.say = session, clock, say
+        self.lockstep = lockstep
+        self.floor_wait_s = floor_wait_s if not lockstep else max(floor_wait_s, 5.0)
+        self.analyzer = ViewAnalyzer(camera, self.cam.role, Background.from_plate(plate))
+        self.floor = FloorTest(rig, {camera: plate}) if floor_test else None
+        self.stats = NodeStats()
+        self._cv = threading.Condition()
+        self._hint: np.ndarray | None = None
+        self._hint_frame = -1
+        self._lost_frame = -1
+        self._reset_done = -1
+        self._epoch: float | None = None  # the session's epoch, fusion clock
+        self._fps = float(rig.fps)
+        self._offsets: deque = deque(maxlen=8)  # (rtt, offset) of recent clock queries
+        self._peers: set[str] = set()
+        self._floors: dict[str, dict[float, np.ndarray]] = {}
+        self._token = None
+        self._subs = []
+        self._stop = threading.Event()
+        self._clock_thread = None
+
+    # --- joining -------------------------------------------------------------------
+
+    def join(self, timeout_s: float = 10.0) -> None:
+        """Ask the fusion to join; Refused with its reason, OSError when none answers
+        within ``timeout_s``."""
+        s, k = self.session, self.keys
+        self._subs += [
+            s.declare_subscriber(k.pose, self._on_pose),
+            s.declare_subscriber(k.session, self._on_session),
+            s.liveliness().declare_subscriber(k.alive_all, self._on_alive, history=True),
+        ]
+        if self.floor is not None:
+            self._subs.append(s.declare_subscriber(k.floor_all, self._on_floor))
+        ask = wire.dumps({"camera": self.camera, "rig": wire.rig_digest(self.rig),
+                          "t": self.clock()})
+        end = time.monotonic() + timeout_s
+        while True:
+            t0 = self.clock()
+            replies = list(s.get(k.join, payload=ask, timeout=2.0))
+            t2 = self.clock()
+            for r in replies:
+                if r.ok is None:
+                    continue
+                msg = wire.loads(r.ok.payload.to_bytes(), "the fusion's answer to join")
+                if not msg.get("ok"):
+                    raise Refused(f"the fusion refused camera '{self.camera}': {msg['why']}")
+                self._clock_sample(t0, float(msg["t"]), t2)
+                if msg.get("epoch") is not None:
+                    self._set_epoch(float(msg["epoch"]))
+                break
+            else:
+                if time.monotonic() > end:
+                    raise OSError(f"no fusion answered on {k.join} within {timeout_s:.0f} s "
+                                  f"(is 'kickcap fuse' running for rig '{k.rig}', "
+                                  f"and are the keys the same?)")
+                time.sleep(0.2)
+                continue
+            break
+        self._token = s.liveliness().declare_token(k.alive(self.camera))
+        self._clock_thread = threading.Thread(target=self._clock_loop, daemon=True,
+                                              name="clock")
+        self._clock_thread.start()
+
+    def _clock_sample(self, t0: float, t_fusion: float, t2: float) -> None:
+        self._offsets.append((t2 - t0, t_fusion - (t0 + t2) / 2))
+        rtt, off = min(self._offsets)
+        self.stats.offset_ms, self.stats.rtt_ms = 1000 * off, 1000 * rtt
+
+    def _clock_loop(self) -> None:
+        while not self._stop.wait(1.0):
+            try:
+                t0 = self.clock()
+                for r in self.session.get(self.keys.clock, timeout=1.0):
+                    if r.ok is not None:
+                        msg = wire.loads(r.ok.payload.to_bytes(), "clock")
+                        self._clock_sample(t0, float(msg["t"]), self.clock())
+            except Exception:  # noqa: BLE001 - a missed clock query is retried
+                if self.session.is_closed():
+                    return
+
+    @property
+    def offset(self) -> float:
+        """The fusion's clock minus this node's, seconds (0 before any estimate)."""
+        return 0.0 if not self._offsets else min(self._offsets)[1]
+
+    # --- what comes in ---------------------------------------------------------------
+
+    def _set_epoch(self, epoch: float) -> None:
+        with self._cv:
+            if self._epoch is None:
+                self._epoch = epoch
+                self._cv.notify_all()
+
+    def _on_session(self, sample) -> None:
+        try:
+            msg = wire.loads(sample.payload.to_bytes(), "session")
+        except wire.WireError:
+            return
+        self._set_epoch(float(msg["epoch"]))
+
+    def _on_pose(self, sample) -> None:
+        try:
+            msg = wire.loads(sample.payload.to_bytes(), "pose")
+        except wire.WireError:
+            return
+        hint = wire.decode_positions(msg["hint"])
+        with self._cv:
+            if int(msg["frame"]) >= self._hint_frame:
+                self._hint, self._hint_frame = hint, int(msg["frame"])
+                if msg.get("lost"):
+                    self._lost_frame = self._hint_frame
+            self._cv.notify_all()
+
+    def _on_alive(self, sample) -> None:
+        import zenoh
+
+        name = wire.Keys.camera_of(sample.key_expr)
+        with self._cv:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._peers.add(name)
+            else:
+                self._peers.discard(name)
+            self._cv.notify_all()
+
+    def _on_floor(self, sample) -> None:
+        try:
+            head, blocks = wire.decode_floor(sample.payload.to_bytes(),
+                                             sample.attachment and sample.attachment.to_bytes())
+        except wire.WireError:
+            return
+        name = head["camera"]
+        if name == self.camera or name not in self.rig.names:
+            return
+        with self._cv:
+            got = self._floors.setdefault(name, {})
+            got[float(head["stamp"])] = blocks
+            while len(got) > 8:
+                got.pop(min(got))
+            self._cv.notify_all()
+
+    # --- per frame -----------------------------------------------------------------------
+
+    def wait_epoch(self, timeout_s: float = 30.0) -> float:
+        """The session's epoch in this node's clock, once the fusion has started."""
+        with self._cv:
+            if not self._cv.wait_for(lambda: self._epoch is not None, timeout_s):
+                raise OSError(f"the fusion did not start its session within {timeout_s:.0f} s")
+            return self._epoch - self.offset
+
+    def wait_pose(self, frame: int, timeout_s: float) -> bool:
+        """Wait until the pose of ``frame`` (or a later one) has come back."""
+        with self._cv:
+            return self._cv.wait_for(lambda: self._hint_frame >= frame, timeout_s)
+
+    def _others_floor(self, stamp: float) -> dict[str, np.ndarray]:
+        """The other live nodes' blocks of the frame stamped ``stamp`` (fusion clock),
+        waiting up to ``floor_wait_s`` for them."""
+        tol = 0.5 / self._fps
+
+        def found():
+            out = {}
+            for name, got in self._floors.items():
+                near = [s for s in got if abs(s - stamp) <= tol]
+                if near:
+                    out[name] = got[min(near, key=lambda s: abs(s - stamp))]
+            return out
+
+        t0 = time.perf_counter()
+        with self._cv:
+            self._cv.wait_for(lambda: (self._peers - {self.camera}) <= set(found()),
+                              self.floor_wait_s)
+            out = found()
+            if not (self._peers - {self.camera}) <= set(out):
+                self.stats.floor_missing += 1
+        self.stats.floor_waits_ms.append(1000 * (time.perf_counter() - t0))
+        return out
+
+    def process(self, image: np.ndarray, frame: int, stamp: float) -> None:
+        """Analyse one frame (stamped ``stamp``, node clock) and send its record."""
+        s, k = self.session, self.keys
+        fusion_stamp = stamp + self.offset
+        verdict = None
+        if self.floor is not None:
+            marks = self.floor.marks(self.camera, image)
+            head, bits = wire.encode_floor(self.camera, frame, fusion_stamp, marks[0])
+            s.put(k.floor(self.camera), head, attachment=bits)
+            differs = self._others_floor(fusion_stamp)
+            differs[self.camera] = marks[0]
+            verdict = self.floor.verdict(self.camera, marks, differs)
+        with self._cv:
+            hint, lost = self._hint, self._lost_frame
+        if lost > self._reset_done:  # the fusion lost the person: start afresh, as it does
+            self.analyzer.previous = {}
+            self._reset_done = lost
+        hints = None
+        if hint is not None and np.isfinite(hint).any():
+            hints = rig_hints(self.rig, hint)[self.camera]
+        rec = self.analyzer.analyze(image, hints, verdict)
+        payload, png = wire.encode_record(rec, frame, stamp, self.offset, self.clock())
+        s.put(k.record(self.camera), payload, attachment=png)
+        self.stats.frames += 1
+
+    def end(self) -> None:
+        """Say this camera's frames have ended (a take's end)."""
+        self.session.put(self.keys.record(self.camera),
+                         wire.dumps({"camera": self.camera, "end": True}))
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._token is not None:
+            self._token.undeclare()
+            self._token = None
+        for sub in self._subs:
+            sub.undeclare()
+        self._subs = []
+
+
+def play_take(node: CameraNode, read, count: int, frames: int | None = None) -> None:
+    """Play a take's frames of the node's camera on the session's clock (see the
+    module's docstring); ``read(i)`` gives frame ``i``."""
+    fps = node._fps
+    epoch = node.wait_epoch()
+    last = count if frames is None else min(count, frames)
+    k = 0
+    if not node.lockstep:
+        k = max(0, int(np.floor((node.clock() - epoch) * fps + 1e-9)))  # a late start
+    while k < last and not node._stop.is_set():
+        if node.lockstep:
+            if k > 0 and not node.wait_pose(k - 1, 10.0):
+                node.say(f"camera {node.camera}: no pose came back for frame {k - 1} in 10 s")
+                return
+        else:
+            due = epoch + k / fps
+            wait = due - node.clock()
+            if wait > 0:
+                time.sleep(wait)
+            behind = int(np.floor((node.clock() - epoch) * fps + 1e-9))
+            if behind > k:  # late: the frame due now, as a camera hands over its newest
+                node.stats.skipped += behind - k
+                k = behind
+                if k >= last:
+                    break
+        image = read(k)
+        if image is None:
+            break
+        node.process(image, k, epoch + k / fps)
+        k += 1
+    node.end()
+
+
+def play_device(node: CameraNode, grabber, frames: int | None = None,
+                seconds: float | None = None) -> None:
+    """A live camera's newest frame at the rig's rate, stamped with its capture time
+    (``grabber``: an :class:`app.live.capture.Grabber` on the node's clock)."""
+    node.wait_epoch()
+    dt = 1.0 / node._fps
+    start = node.clock()
+    last_seq, k = -1, 0
+    while not node._stop.is_set():
+        if frames is not None and k >= frames:
+            break
+        if seconds is not None and node.clock() - start >= seconds:
+            break
+        if grabber.ended:
+            break
+        got = grabber.newest()
+        if got is None or got.seq == last_seq:
+            time.sleep(dt / 4)
+            continue
+        last_seq = got.seq
+        node.process(got.image, got.seq, got.t)
+        k += 1
+        wait = start + k * dt - node.clock()
+        if wait > 0:
+            time.sleep(wait)
+    node.end()

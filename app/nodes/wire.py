@@ -1,0 +1,164 @@
+"""The camera cluster's key expressions and the encoding of its messages (wire 1).
+
+Every message is a Zenoh sample whose payload is one JSON object (UTF-8) carrying
+``"wire": WIRE``; a record or a floor message also carries a binary attachment. The
+keys, under ``kickcap/<rig>`` (``<rig>``: the rig file's name without ``.yaml``)::
+
+    camera/<name>/alive    liveliness token: the node of that camera is up
+    camera/<name>/record   node -> fusion: one frame's analysis (attachment: the PNG mask)
+    camera/<name>/floor    node -> nodes: the frame's blocks for the cross-view shadow
+                           test (attachment: the blocks, np.packbits)
+    fusion/alive           liveliness token: the fusion is up
+    fusion/join            queryable: a node asks to join, the reply says yes or why not
+    fusion/clock           queryable: the fusion's clock, for the nodes' offset estimates
+    session                fusion -> all: the session's epoch (its clock), once a second
+    pose                   fusion -> all: each fused pose (what a robot subscribes to)
+
+docs/cluster.md documents each message field by field; a change of any field's
+meaning changes ``WIRE``, and the two sides refuse each other with a message that
+says so.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from mocap.model import Pose, Rig
+from mocap.model.pose import JOINTS
+from mocap.views.analyzer import ViewRecord, record_from_wire, record_to_wire
+
+WIRE = 1
+PREFIX = "kickcap"
+
+
+def rig_name(path: str | Path) -> str:
+    """The rig's name in key expressions: the file's stem, other characters as ``_``."""
+    return re.sub(r"[^A-Za-z0-9_-]", "_", Path(path).stem) or "rig"
+
+
+def rig_digest(rig: Rig) -> str:
+    """A short digest of the rig's cameras (names, roles, sizes, calibration): the
+    node and the fusion must hold the same rig file."""
+    text = json.dumps(rig.to_dict(), sort_keys=True, default=float)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+class Keys:
+    """The key expressions of one rig (see the module's docstring)."""
+
+    def __init__(self, rig: str) -> None:
+        self.rig = rig
+        self.base = f"{PREFIX}/{rig}"
+        self.alive_all = f"{self.base}/camera/*/alive"
+        self.records_all = f"{self.base}/camera/*/record"
+        self.floor_all = f"{self.base}/camera/*/floor"
+        self.fusion_alive = f"{self.base}/fusion/alive"
+        self.join = f"{self.base}/fusion/join"
+        self.clock = f"{self.base}/fusion/clock"
+        self.session = f"{self.base}/session"
+        self.pose = f"{self.base}/pose"
+
+    def alive(self, camera: str) -> str:
+        return f"{self.base}/camera/{camera}/alive"
+
+    def record(self, camera: str) -> str:
+        return f"{self.base}/camera/{camera}/record"
+
+    def floor(self, camera: str) -> str:
+        return f"{self.base}/camera/{camera}/floor"
+
+    @staticmethod
+    def camera_of(key: str) -> str:
+        """The camera name in ``.../camera/<name>/...``."""
+        parts = str(key).split("/")
+        return parts[parts.index("camera") + 1]
+
+
+class WireError(ValueError):
+    """A message that is not of this wire version, or not well formed."""
+
+
+def dumps(obj: dict) -> bytes:
+    return json.dumps({"wire": WIRE, **obj}, separators=(",", ":")).encode()
+
+
+def loads(payload: bytes, what: str) -> dict:
+    """A message's JSON object; WireError naming ``what`` when it is not wire 1."""
+    try:
+        msg = json.loads(bytes(payload))
+    except (ValueError, UnicodeDecodeError) as err:
+        raise WireError(f"{what}: not a JSON object ({err})") from None
+    if not isinstance(msg, dict):
+        raise WireError(f"{what}: not a JSON object")
+    if msg.get("wire") != WIRE:
+        raise WireError(f"{what}: wire version {msg.get('wire')!r}, this side speaks {WIRE}")
+    return msg
+
+
+# --- records ---------------------------------------------------------------------------
+
+def encode_record(rec: ViewRecord, frame: int, stamp: float, offset: float,
+                  sent: float) -> tuple[bytes, bytes]:
+    """A view's record as (payload, attachment): the analysis header with the node's
+    frame counter, its capture ``stamp`` and send time (node clock, seconds) and its
+    estimate of the fusion's clock minus its own (``offset``, seconds)."""
+    head, png = record_to_wire(rec)
+    head.update(frame=int(frame), stamp=float(stamp), offset=float(offset), sent=float(sent))
+    return dumps(head), png or b""
+
+
+def decode_record(payload: bytes, attachment: bytes | None) -> tuple[dict, ViewRecord]:
+    head = loads(payload, "record")
+    try:
+        return head, record_from_wire(head, attachment or None)
+    except (KeyError, TypeError, ValueError) as err:
+        raise WireError(f"record from camera {head.get('camera')!r}: field {err}") from None
+
+
+# --- floor blocks -----------------------------------------------------------------------
+
+def encode_floor(camera: str, frame: int, stamp: float, blocks: np.ndarray
+                 ) -> tuple[bytes, bytes]:
+    """A view's differing blocks (uint8 0/255) as (payload, attachment), packed 8 to a
+    byte."""
+    head = {"camera": camera, "frame": int(frame), "stamp": float(stamp),
+            "shape": list(blocks.shape)}
+    return dumps(head), np.packbits(blocks > 0).tobytes()
+
+
+def decode_floor(payload: bytes, attachment: bytes | None) -> tuple[dict, np.ndarray]:
+    head = loads(payload, "floor")
+    try:
+        h, w = (int(v) for v in head["shape"])
+        bits = np.unpackbits(np.frombuffer(attachment or b"", np.uint8), count=h * w)
+    except (KeyError, TypeError, ValueError) as err:
+        raise WireError(f"floor from camera {head.get('camera')!r}: {err}") from None
+    return head, (bits.reshape(h, w) * np.uint8(255))
+
+
+# --- poses ------------------------------------------------------------------------------
+
+def _rows(a: np.ndarray) -> list:
+    return [row.tolist() if np.all(np.isfinite(row)) else None for row in a]
+
+
+def encode_pose(pose: Pose, stamp: float, hint: np.ndarray, lost: bool,
+                cameras: list[str]) -> bytes:
+    """A fused pose: ``positions`` (14 x [x, y, z] metres, null: not seen) in the order
+    of ``joints``, ``confidence``, the capture ``stamp`` (fusion clock), the cameras used,
+    and ``hint``: the tracked positions the nodes project as the next frame's hints;
+    ``lost``: tracking was lost (the nodes forget their tracked features)."""
+    return dumps({"frame": int(pose.frame), "t": float(pose.t), "stamp": float(stamp),
+                  "joints": list(JOINTS), "positions": _rows(pose.positions),
+                  "confidence": [round(float(c), 4) for c in pose.confidence],
+                  "hint": _rows(hint), "lost": bool(lost), "cameras": cameras})
+
+
+def decode_positions(rows: list) -> np.ndarray:
+    """``positions`` or ``hint`` of a pose message as a (14, 3) array, NaN for null."""
+    return np.array([[np.nan] * 3 if v is None else v for v in rows], dtype=np.float64)
