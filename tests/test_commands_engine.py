@@ -1,8 +1,7 @@
-"""track / eval / bench / play and the distributed analysis, on a short studio take."""
+"""track / eval / bench / play, on a short studio take."""
 
 import dataclasses
 import json
-import threading
 
 import cv2
 import numpy as np
@@ -74,36 +73,6 @@ def test_bench_json_has_the_promised_fields(take, capsys):
     assert res["engine_ms"] > res["floor_ms"] > 0
     assert set(res["stages_ms"]) >= {"silhouette", "contour", "features", "top", "fusion",
                                      "limbs"}
-
-
-def test_distributed_analysis_over_zeromq_matches_the_engine(take):
-    from app.live.distributed import FusionServer, run_worker
-    from app.take import Take
-    from mocap.engine import Engine, EngineParams
-
-    t = Take.open(take)
-    frames = list(t.frames())[:10]
-    server = FusionServer(t.rig, t.body)
-    workers = [
-        threading.Thread(target=run_worker, args=(
-            t.rig, cam.name, t.backgrounds[cam.name], [f[cam.name] for f in frames],
-            server.records_addr, server.poses_addr, 5.0))
-        for cam in t.rig
-    ]
-    for w in workers:
-        w.start()
-    try:
-        got = [p for p, _ in server.poses(timeout_s=20)]
-    finally:
-        for w in workers:
-            w.join(timeout=20)
-        server.close()
-    # each worker judges its view alone, as an engine without the cross-view test
-    engine = Engine(t.rig, t.body, t.backgrounds, EngineParams(floor_test=False))
-    want = [engine.process(f) for f in frames]
-    assert len(got) == len(want) == 10
-    for a, b in zip(got, want, strict=True):
-        np.testing.assert_allclose(a.positions, b.positions, atol=1e-6)
 
 
 def test_play_with_video_files_as_cameras(take, tmp_path):

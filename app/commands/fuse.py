@@ -160,6 +160,10 @@ def _session(args, rig, body, fusion, say) -> dict:
         if window is not None:
             window.show(picture)
 
+    # the slots start half a slot after the frames' capture times: a frame's records
+    # (some 25-40 ms after capture here) are then there when its slot asks, or within
+    # the half slot its capture stage waits
+    time.sleep(max(0.0, fusion.epoch + 0.5 / rig.fps - fusion.clock()))
     clock = RealClock()
     session = Session(lambda fps, **st: Loop(fps, clock, **st), stages.source, stages, world,
                       renderer, sinks=[sink], fps=rig.fps, keep_poses=False)

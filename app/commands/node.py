@@ -31,6 +31,9 @@ def register(sub) -> None:
                    help="with --take: analyse each frame once the last frame's pose is back "
                         "(the engine's own poses, frame for frame, at whatever rate that "
                         "allows)")
+    p.add_argument("--loop", action="store_true",
+                   help="with --take: play it again from the start at its end, until "
+                        "--frames or stopped")
     p.add_argument("--frames", type=int, help="stop after this many frames")
     p.add_argument("--seconds", type=float, help="with --device: stop after this long")
     p.add_argument("--no-floor-test", action="store_true",
@@ -79,11 +82,8 @@ def run(args) -> int:
                   f"{node.stats.offset_ms:+.1f} ms, round trip {node.stats.rtt_ms:.1f} ms)",
                   flush=True)
         if args.take:
-            take, read = source
-            try:
-                play_take(node, read, len(take), args.frames)
-            finally:
-                getattr(read, "release", lambda: None)()
+            play_take(node, lambda: source.reader(args.camera), len(source), args.frames,
+                      args.loop)
         else:
             try:
                 play_device(node, source, args.frames, args.seconds)
@@ -109,7 +109,7 @@ def run(args) -> int:
 
 
 def _source(args, rig, clock):
-    """(source, plate): ``(take, read)`` for a take, a started Grabber for a device."""
+    """(source, plate): the Take for a take, a started Grabber for a device."""
     from app.live.capture import Grabber
 
     name = args.camera
@@ -128,7 +128,7 @@ def _source(args, rig, clock):
         if plate.shape[:2] != want:
             raise InputError(f"background of camera '{name}' is {plate.shape[1]}x"
                              f"{plate.shape[0]}, {args.rig} says size {want[1]}x{want[0]}")
-        return (take, take.reader(name)), plate
+        return take, plate
     device = int(args.device) if str(args.device).isdigit() else args.device
     grabber = Grabber(name, device, clock=clock)
     if args.background:

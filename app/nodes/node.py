@@ -115,7 +115,10 @@ class CameraNode:
             for r in replies:
                 if r.ok is None:
                     continue
-                msg = wire.loads(r.ok.payload.to_bytes(), "the fusion's answer to join")
+                try:
+                    msg = wire.loads(r.ok.payload.to_bytes(), "the fusion's answer to join")
+                except wire.WireError as err:
+                    raise Refused(f"camera '{self.camera}': {err}") from None
                 if not msg.get("ok"):
                     raise Refused(f"the fusion refused camera '{self.camera}': {msg['why']}")
                 self._clock_sample(t0, float(msg["t"]), t2)
@@ -289,12 +292,24 @@ class CameraNode:
         self._subs = []
 
 
-def play_take(node: CameraNode, read, count: int, frames: int | None = None) -> None:
+def play_take(node: CameraNode, reader, count: int, frames: int | None = None,
+              loop: bool = False) -> None:
     """Play a take's frames of the node's camera on the session's clock (see the
-    module's docstring); ``read(i)`` gives frame ``i``."""
+    module's docstring); ``reader()`` opens the camera's frames (``read(i)`` gives
+    frame ``i``, ``i`` increasing). ``loop``: frame ``k`` shows the take's frame
+    ``k % count``, until ``frames`` or for ever."""
     fps = node._fps
     epoch = node.wait_epoch()
-    last = count if frames is None else min(count, frames)
+    last = (count if not loop else 2**62) if frames is None else (
+        frames if loop else min(count, frames))
+    state = {"read": reader(), "lap": 0}
+
+    def read(k):
+        lap = k // count
+        if lap != state["lap"]:  # a new lap (or a jump over laps): from the start again
+            getattr(state["read"], "release", lambda: None)()
+            state["read"], state["lap"] = reader(), lap
+        return state["read"](k % count)
     k = 0
     if not node.lockstep:
         k = max(0, int(np.floor((node.clock() - epoch) * fps + 1e-9)))  # a late start
@@ -319,6 +334,7 @@ def play_take(node: CameraNode, read, count: int, frames: int | None = None) -> 
             break
         node.process(image, k, epoch + k / fps)
         k += 1
+    getattr(state["read"], "release", lambda: None)()
     node.end()
 
 

@@ -5,7 +5,8 @@ Every message is a Zenoh sample whose payload is one JSON object (UTF-8) carryin
 keys, under ``kickcap/<rig>`` (``<rig>``: the rig file's name without ``.yaml``)::
 
     camera/<name>/alive    liveliness token: the node of that camera is up
-    camera/<name>/record   node -> fusion: one frame's analysis (attachment: the PNG mask)
+    camera/<name>/record   node -> fusion: one frame's analysis (attachment: the mask
+                           and the arrays, binary)
     camera/<name>/floor    node -> nodes: the frame's blocks for the cross-view shadow
                            test (attachment: the blocks, np.packbits)
     fusion/alive           liveliness token: the fusion is up
@@ -24,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -107,16 +109,16 @@ def encode_record(rec: ViewRecord, frame: int, stamp: float, offset: float,
     """A view's record as (payload, attachment): the analysis header with the node's
     frame counter, its capture ``stamp`` and send time (node clock, seconds) and its
     estimate of the fusion's clock minus its own (``offset``, seconds)."""
-    head, png = record_to_wire(rec)
+    head, blob = record_to_wire(rec)
     head.update(frame=int(frame), stamp=float(stamp), offset=float(offset), sent=float(sent))
-    return dumps(head), png or b""
+    return dumps(head), blob
 
 
 def decode_record(payload: bytes, attachment: bytes | None) -> tuple[dict, ViewRecord]:
     head = loads(payload, "record")
     try:
         return head, record_from_wire(head, attachment or None)
-    except (KeyError, TypeError, ValueError) as err:
+    except (KeyError, TypeError, ValueError, zlib.error) as err:
         raise WireError(f"record from camera {head.get('camera')!r}: field {err}") from None
 
 

@@ -10,6 +10,7 @@ projected), which keeps labels consistent across views. Its output,
 from __future__ import annotations
 
 import time
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -336,45 +337,60 @@ _WIRE_ARRAYS = ("centroid", "start", "maxima", "core_centroid", "axis", "contour
                 "colour_hands")
 
 
-def record_to_wire(rec: ViewRecord) -> tuple[dict, bytes | None]:
-    """A record as a JSON-able header and the silhouette as PNG bytes (for a socket).
+def record_to_wire(rec: ViewRecord) -> tuple[dict, bytes]:
+    """A record as a JSON-able header and one binary blob (for a socket).
 
-    The top camera's arm-free region is not sent (pictures only); everything the
-    fusion uses is.
+    The blob holds the silhouette, 8 pixels to a byte (``np.packbits`` of ``mask > 0``:
+    the mask is 0 or 255) and zlib-compressed (a VGA mask in about 1 kB), then each
+    array of ``_WIRE_ARRAYS`` as little-endian float64; the header's ``blobs`` lists
+    each part's name, offset, byte length and shape. (JSON text for a contour of a
+    thousand points cost 0.5 ms a view, a PNG of the mask 2.8 ms.) The top camera's
+    arm-free region is not sent (pictures only); everything the fusion uses is.
     """
-    import cv2
-
     head = {"camera": rec.camera, "role": rec.role, "found": rec.found, "area": rec.area,
             "elongation": rec.elongation,
             "hidden": list(rec.hidden), "timings": dict(rec.timings),
             "features": {k: [float(x) for x in v] for k, v in rec.features.items()}}
+    parts, blobs, offset = [], [], 0
+    if rec.mask is not None:
+        parts.append(zlib.compress(np.packbits(rec.mask > 0).tobytes(), 1))
+        blobs.append({"name": "mask", "offset": 0, "length": len(parts[-1]),
+                      "shape": list(rec.mask.shape)})
+        offset = len(parts[-1])
     for name in _WIRE_ARRAYS:
         v = getattr(rec, name)
-        head[name] = None if v is None else np.asarray(v, dtype=np.float64).tolist()
-    png = None
-    if rec.mask is not None:
-        ok, buf = cv2.imencode(".png", rec.mask, [cv2.IMWRITE_PNG_COMPRESSION, 1])
-        png = buf.tobytes() if ok else None
-    return head, png
+        if v is None:
+            continue
+        arr = np.ascontiguousarray(v, dtype="<f8")
+        parts.append(arr.tobytes())
+        blobs.append({"name": name, "offset": offset, "length": len(parts[-1]),
+                      "shape": list(arr.shape)})
+        offset += len(parts[-1])
+    head["blobs"] = blobs
+    return head, b"".join(parts)
 
 
-def record_from_wire(head: dict, png: bytes | None) -> ViewRecord:
-    """Inverse of :func:`record_to_wire`."""
-    import cv2
-
+def record_from_wire(head: dict, blob: bytes | None) -> ViewRecord:
+    """Inverse of :func:`record_to_wire`; ValueError when the blob does not hold the
+    parts the header lists."""
     rec = ViewRecord(camera=head["camera"], role=head["role"], found=bool(head["found"]),
                      area=float(head["area"]), hidden=list(head["hidden"]),
                      elongation=float(head.get("elongation", float("nan"))),
                      timings=dict(head["timings"]),
                      features={k: np.asarray(v, dtype=np.float64)
                                for k, v in head["features"].items()})
-    for name in _WIRE_ARRAYS:
-        v = head.get(name)
-        if v is not None:
-            arr = np.asarray(v, dtype=np.float64)
-            if name in ("maxima", "contour", "colour_hands"):
-                arr = arr.reshape(-1, 2)
-            setattr(rec, name, arr)
-    if png:
-        rec.mask = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_GRAYSCALE)
+    data = memoryview(blob or b"")
+    for part in head.get("blobs", []):
+        name, shape = part["name"], tuple(int(n) for n in part["shape"])
+        lo, hi = int(part["offset"]), int(part["offset"]) + int(part["length"])
+        if hi > len(data) or (name != "mask" and name not in _WIRE_ARRAYS):
+            raise ValueError(f"'blobs': part {name!r} ({lo}-{hi}) is not in the "
+                             f"{len(data)} bytes sent")
+        if name == "mask":
+            bits = np.unpackbits(np.frombuffer(zlib.decompress(data[lo:hi]), np.uint8),
+                                 count=int(np.prod(shape)))
+            rec.mask = bits.reshape(shape) * np.uint8(255)
+        else:
+            setattr(rec, name, np.frombuffer(data[lo:hi], "<f8").astype(np.float64)
+                    .reshape(shape))
     return rec
