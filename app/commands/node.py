@@ -64,7 +64,7 @@ def run(args) -> int:
         return time.time() + offset
 
     source, plate = _source(args, rig, clock)
-    conf = transport.node_config(args.fusion, args.keys)
+    conf = transport.node_config(args.fusion, args.keys, args.join_seconds)
     session = transport.open_session(
         conf, f"camera {args.camera}: cannot reach the fusion"
         + (f" at {args.fusion}" if args.fusion else ""))

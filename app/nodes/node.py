@@ -85,6 +85,7 @@ class CameraNode:
         self._epoch: float | None = None  # the session's epoch, fusion clock
         self._fps = float(rig.fps)
         self._offsets: deque = deque(maxlen=8)  # (rtt, offset) of recent clock queries
+        self._offset = 0.0  # the estimate: the offset of the least round trip
         self._peers: set[str] = set()
         self._floors: dict[str, dict[float, np.ndarray]] = {}
         self._token = None
@@ -102,6 +103,7 @@ class CameraNode:
             s.declare_subscriber(k.pose, self._on_pose),
             s.declare_subscriber(k.session, self._on_session),
             s.liveliness().declare_subscriber(k.alive_all, self._on_alive, history=True),
+            s.liveliness().declare_subscriber(k.fusion_alive, self._on_fusion),
         ]
         if self.floor is not None:
             self._subs.append(s.declare_subscriber(k.floor_all, self._on_floor))
@@ -140,7 +142,8 @@ class CameraNode:
 
     def _clock_sample(self, t0: float, t_fusion: float, t2: float) -> None:
         self._offsets.append((t2 - t0, t_fusion - (t0 + t2) / 2))
-        rtt, off = min(self._offsets)
+        rtt, off = min(self._offsets)  # (only the clock's thread appends, after join)
+        self._offset = off
         self.stats.offset_ms, self.stats.rtt_ms = 1000 * off, 1000 * rtt
 
     def _clock_loop(self) -> None:
@@ -158,7 +161,7 @@ class CameraNode:
     @property
     def offset(self) -> float:
         """The fusion's clock minus this node's, seconds (0 before any estimate)."""
-        return 0.0 if not self._offsets else min(self._offsets)[1]
+        return self._offset
 
     # --- what comes in ---------------------------------------------------------------
 
@@ -199,6 +202,23 @@ class CameraNode:
                 self._peers.discard(name)
             self._cv.notify_all()
 
+    def _on_fusion(self, sample) -> None:
+        import zenoh
+
+        if sample.kind == zenoh.SampleKind.DELETE:  # the fusion's session ended
+            self.say(f"camera {self.camera}: the fusion stopped; this node ends")
+            self.stop()
+
+    def stop(self) -> None:
+        """End the node's frames (from any thread)."""
+        with self._cv:
+            self._stop.set()
+            self._cv.notify_all()
+
+    @property
+    def stopped(self) -> bool:
+        return self._stop.is_set()
+
     def _on_floor(self, sample) -> None:
         try:
             head, blocks = wire.decode_floor(sample.payload.to_bytes(),
@@ -218,16 +238,19 @@ class CameraNode:
     # --- per frame -----------------------------------------------------------------------
 
     def wait_epoch(self, timeout_s: float = 30.0) -> float:
-        """The session's epoch in this node's clock, once the fusion has started."""
+        """The session's epoch on the fusion's clock, once the fusion has started (NaN
+        when the node was stopped first); this node's clock reads it ``offset`` less."""
         with self._cv:
-            if not self._cv.wait_for(lambda: self._epoch is not None, timeout_s):
+            if not self._cv.wait_for(lambda: self._epoch is not None or self.stopped,
+                                     timeout_s):
                 raise OSError(f"the fusion did not start its session within {timeout_s:.0f} s")
-            return self._epoch - self.offset
+            return float("nan") if self._epoch is None else self._epoch
 
     def wait_pose(self, frame: int, timeout_s: float) -> bool:
         """Wait until the pose of ``frame`` (or a later one) has come back."""
         with self._cv:
-            return self._cv.wait_for(lambda: self._hint_frame >= frame, timeout_s)
+            return self._cv.wait_for(lambda: self._hint_frame >= frame or self.stopped,
+                                     timeout_s) and not self.stopped
 
     def _others_floor(self, stamp: float) -> dict[str, np.ndarray]:
         """The other live nodes' blocks of the frame stamped ``stamp`` (fusion clock),
@@ -244,18 +267,22 @@ class CameraNode:
 
         t0 = time.perf_counter()
         with self._cv:
-            self._cv.wait_for(lambda: (self._peers - {self.camera}) <= set(found()),
-                              self.floor_wait_s)
+            self._cv.wait_for(lambda: (self._peers - {self.camera}) <= set(found())
+                              or self.stopped, self.floor_wait_s)
             out = found()
             if not (self._peers - {self.camera}) <= set(out):
                 self.stats.floor_missing += 1
         self.stats.floor_waits_ms.append(1000 * (time.perf_counter() - t0))
         return out
 
-    def process(self, image: np.ndarray, frame: int, stamp: float) -> None:
-        """Analyse one frame (stamped ``stamp``, node clock) and send its record."""
+    def process(self, image: np.ndarray, frame: int, stamp: float,
+                on_fusion_clock: bool = False) -> None:
+        """Analyse one frame (stamped ``stamp``, node clock, or the fusion's with
+        ``on_fusion_clock``) and send its record."""
         s, k = self.session, self.keys
-        fusion_stamp = stamp + self.offset
+        offset = self.offset  # one estimate for the whole frame
+        fusion_stamp = stamp if on_fusion_clock else stamp + offset
+        stamp = fusion_stamp - offset
         verdict = None
         if self.floor is not None:
             marks = self.floor.marks(self.camera, image)
@@ -273,7 +300,7 @@ class CameraNode:
         if hint is not None and np.isfinite(hint).any():
             hints = rig_hints(self.rig, hint)[self.camera]
         rec = self.analyzer.analyze(image, hints, verdict)
-        payload, png = wire.encode_record(rec, frame, stamp, self.offset, self.clock())
+        payload, png = wire.encode_record(rec, frame, stamp, offset, self.clock())
         s.put(k.record(self.camera), payload, attachment=png)
         self.stats.frames += 1
 
@@ -300,6 +327,8 @@ def play_take(node: CameraNode, reader, count: int, frames: int | None = None,
     ``k % count``, until ``frames`` or for ever."""
     fps = node._fps
     epoch = node.wait_epoch()
+    if node.stopped:
+        return
     last = (count if not loop else 2**62) if frames is None else (
         frames if loop else min(count, frames))
     state = {"read": reader(), "lap": 0}
@@ -310,20 +339,25 @@ def play_take(node: CameraNode, reader, count: int, frames: int | None = None,
             getattr(state["read"], "release", lambda: None)()
             state["read"], state["lap"] = reader(), lap
         return state["read"](k % count)
+
+    def now():  # the fusion's clock, as this node reads it now
+        return node.clock() + node.offset
+
     k = 0
     if not node.lockstep:
-        k = max(0, int(np.floor((node.clock() - epoch) * fps + 1e-9)))  # a late start
-    while k < last and not node._stop.is_set():
+        k = max(0, int(np.floor((now() - epoch) * fps + 1e-9)))  # a late start
+    while k < last and not node.stopped:
         if node.lockstep:
             if k > 0 and not node.wait_pose(k - 1, 10.0):
+                if node.stopped:
+                    break
                 node.say(f"camera {node.camera}: no pose came back for frame {k - 1} in 10 s")
                 return
         else:
-            due = epoch + k / fps
-            wait = due - node.clock()
+            wait = epoch + k / fps - now()
             if wait > 0:
                 time.sleep(wait)
-            behind = int(np.floor((node.clock() - epoch) * fps + 1e-9))
+            behind = int(np.floor((now() - epoch) * fps + 1e-9))
             if behind > k:  # late: the frame due now, as a camera hands over its newest
                 node.stats.skipped += behind - k
                 k = behind
@@ -332,10 +366,14 @@ def play_take(node: CameraNode, reader, count: int, frames: int | None = None,
         image = read(k)
         if image is None:
             break
-        node.process(image, k, epoch + k / fps)
+        # frame k's time is the session's, on the fusion's clock; its stamp on this
+        # node's clock is that less the offset sent with it, so the fusion reads it back
+        # exactly whatever the estimate is by then
+        node.process(image, k, epoch + k / fps, on_fusion_clock=True)
         k += 1
     getattr(state["read"], "release", lambda: None)()
-    node.end()
+    if not node.stopped:
+        node.end()
 
 
 def play_device(node: CameraNode, grabber, frames: int | None = None,
@@ -343,10 +381,12 @@ def play_device(node: CameraNode, grabber, frames: int | None = None,
     """A live camera's newest frame at the rig's rate, stamped with its capture time
     (``grabber``: an :class:`app.live.capture.Grabber` on the node's clock)."""
     node.wait_epoch()
+    if node.stopped:
+        return
     dt = 1.0 / node._fps
     start = node.clock()
     last_seq, k = -1, 0
-    while not node._stop.is_set():
+    while not node.stopped:
         if frames is not None and k >= frames:
             break
         if seconds is not None and node.clock() - start >= seconds:
@@ -363,4 +403,5 @@ def play_device(node: CameraNode, grabber, frames: int | None = None,
         wait = start + k * dt - node.clock()
         if wait > 0:
             time.sleep(wait)
-    node.end()
+    if not node.stopped:
+        node.end()

@@ -93,13 +93,16 @@ def fusion_config(listen: str, keys: str | Path | None, scouting: bool = True):
     return conf
 
 
-def node_config(fusion: str | None, keys: str | Path | None):
+def node_config(fusion: str | None, keys: str | Path | None, timeout_s: float = 20.0):
     """A node's Zenoh configuration: a client of the fusion at ``fusion`` (HOST:PORT),
-    or of the one scouting finds."""
+    or of the one scouting finds, trying for ``timeout_s`` (a fusion started after its
+    nodes is found)."""
     import zenoh
 
     conf = zenoh.Config()
     conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/timeout_ms", str(int(timeout_s * 1000)))
+    conf.insert_json5("scouting/timeout", str(int(timeout_s * 1000)))
     if fusion is not None:
         host, port = split_address(fusion, "--fusion")
         if keys is None and not is_loopback(host):
