@@ -82,6 +82,9 @@ def test_six_nodes_and_the_fusion_give_tracks_poses_bit_for_bit(take, tmp_path):
         assert code == 0, text
     s = summary_of(results[-1][1])
     assert s["fused"] == FRAMES and s["skipped_groups"] == 0
+    assert not any("refused" in m or "stopped" in m for m in s["messages"]), s["messages"]
+    assert sorted(e["camera"] for e in s["events"] if e["type"] == "ended") == sorted(
+        cameras(take))
     for cam, n in s["nodes"].items():
         assert n["records"] == n["used"] == FRAMES, (cam, n)
     # the offset the fast node measured: the fusion's clock minus its own

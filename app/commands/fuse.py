@@ -167,8 +167,14 @@ def _session(args, rig, body, fusion, say) -> dict:
     clock = RealClock()
     session = Session(lambda fps, **st: Loop(fps, clock, **st), stages.source, stages, world,
                       renderer, sinks=[sink], fps=rig.fps, keep_poses=False)
-    session.loop.add_hook("after_frame", lambda st: fusion.announce()
-                          if st.index % rig.fps == 0 else None)
+    said = {"t": -1.0}
+
+    def announce(st):  # the session's epoch once a second (a slot dropped or not)
+        if st.t - said["t"] >= 1.0:
+            fusion.announce()
+            said["t"] = st.t
+
+    session.loop.add_hook("after_frame", announce)
     slots = int(round(args.seconds * rig.fps)) if args.seconds else None
 
     def stop():
@@ -196,6 +202,7 @@ def _session(args, rig, body, fusion, say) -> dict:
         "latency_ms": {"median": round(float(np.median(lat)), 1),
                        "p95": round(float(np.percentile(lat, 95)), 1)},
         "nodes": fusion.node_summary(), "events": list(fusion.events),
+        "messages": list(fusion.messages),
         "kicks": len(session.log.kicks),
         "recording_lines": (out.frames + 1) if out is not None else None,
     }
@@ -234,7 +241,7 @@ def _report(args, s: dict) -> None:
               f"skew {skew['median']} / {skew['p95']} ms (median / p95)"
               + ("" if n["live"] else "; not live at the end"))
     for e in s["events"]:
-        if e["type"] != "joined":
+        if e["type"] not in ("joined", "ended"):
             print(f"  t {e['t']:.1f} s: camera {e['camera']}: {e['type']}"
                   + (f" ({e['why']})" if "why" in e else "")
                   + (f" after {e['after_s']} s" if "after_s" in e else ""))

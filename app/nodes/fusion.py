@@ -99,11 +99,15 @@ class Fusion:
         self._ents = [
             session.declare_queryable(k.join, self._on_join),
             session.declare_queryable(k.clock, self._on_clock),
+            session.declare_queryable(k.leave, self._on_leave),
             session.declare_subscriber(k.records_all, self._on_record),
             session.liveliness().declare_subscriber(k.alive_all, self._on_alive,
                                                     history=True),
         ]
-        self._pose_pub = session.declare_publisher(k.pose)
+        import zenoh
+
+        self._pose_pub = session.declare_publisher(k.pose,
+                                                   encoding=zenoh.Encoding.APPLICATION_JSON)
 
     # --- messages ------------------------------------------------------------------------
 
@@ -145,6 +149,18 @@ class Fusion:
         query.reply(query.key_expr, wire.dumps({"ok": True, "t": self.clock(),
                                                 "epoch": self.epoch, "fps": self.rig.fps}))
 
+    def _on_leave(self, query) -> None:
+        try:
+            cam = str(wire.loads(query.payload.to_bytes() if query.payload else b"",
+                                 "leave").get("camera"))
+        except wire.WireError:
+            return
+        if cam in self.nodes:
+            with self._cv:
+                self.nodes[cam].ended = True
+                self._cv.notify_all()
+        query.reply(query.key_expr, wire.dumps({"ok": True}))
+
     def _on_clock(self, query) -> None:
         query.reply(query.key_expr, wire.dumps({"t": self.clock()}))
 
@@ -164,7 +180,7 @@ class Fusion:
                     info.back_at = self.clock()
             else:
                 info.live = False
-                kind = "stopped"
+                kind = "ended" if info.ended else "stopped"  # its frames' end, or a fault
             self._cv.notify_all()
         self._event(kind, cam)
         if self.epoch is not None or kind != "joined":
@@ -177,19 +193,13 @@ class Fusion:
             head, rec = wire.decode_record(sample.payload.to_bytes(),
                                            sample.attachment and sample.attachment.to_bytes())
         except wire.WireError as err:
-            if "end" not in str(err):
-                self._say(f"camera {cam}: records refused: {err}", once=f"wire {cam}")
+            self._say(f"camera {cam}: records refused: {err}", once=f"wire {cam}")
             return
         if cam not in self.nodes or head.get("camera") != cam:
             self._say(f"records on {sample.key_expr} refused: camera {cam!r} is not in the rig",
                       once=f"rig {cam}")
             return
         info = self.nodes[cam]
-        if head.get("end"):
-            with self._cv:
-                info.ended = True
-                self._cv.notify_all()
-            return
         stamp = float(head["stamp"]) + float(head["offset"])
         with self._cv:
             info.records += 1

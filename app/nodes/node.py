@@ -92,6 +92,7 @@ class CameraNode:
         self._subs = []
         self._stop = threading.Event()
         self._clock_thread = None
+        self._heard = time.monotonic()  # the fusion's last word (its session message)
 
     # --- joining -------------------------------------------------------------------
 
@@ -103,7 +104,7 @@ class CameraNode:
             s.declare_subscriber(k.pose, self._on_pose),
             s.declare_subscriber(k.session, self._on_session),
             s.liveliness().declare_subscriber(k.alive_all, self._on_alive, history=True),
-            s.liveliness().declare_subscriber(k.fusion_alive, self._on_fusion),
+            s.liveliness().declare_subscriber(k.fusion_alive, self._on_fusion, history=True),
         ]
         if self.floor is not None:
             self._subs.append(s.declare_subscriber(k.floor_all, self._on_floor))
@@ -146,8 +147,17 @@ class CameraNode:
         self._offset = off
         self.stats.offset_ms, self.stats.rtt_ms = 1000 * off, 1000 * rtt
 
+    SILENCE_S = 5.0
+    """A fusion not heard for this long (it says the session once a second) is gone,
+    even where its liveliness token's end never came (a link lost on the way)."""
+
     def _clock_loop(self) -> None:
         while not self._stop.wait(1.0):
+            if self._epoch is not None and time.monotonic() - self._heard > self.SILENCE_S:
+                self.say(f"camera {self.camera}: no word from the fusion in "
+                         f"{self.SILENCE_S:.0f} s; this node ends")
+                self.stop()
+                return
             try:
                 t0 = self.clock()
                 for r in self.session.get(self.keys.clock, timeout=1.0):
@@ -176,6 +186,7 @@ class CameraNode:
             msg = wire.loads(sample.payload.to_bytes(), "session")
         except wire.WireError:
             return
+        self._heard = time.monotonic()
         self._set_epoch(float(msg["epoch"]))
 
     def _on_pose(self, sample) -> None:
@@ -305,9 +316,12 @@ class CameraNode:
         self.stats.frames += 1
 
     def end(self) -> None:
-        """Say this camera's frames have ended (a take's end)."""
-        self.session.put(self.keys.record(self.camera),
-                         wire.dumps({"camera": self.camera, "end": True}))
+        """Tell the fusion this camera's frames have ended (a take's end), and wait for
+        its answer: the liveliness token goes only after, so the fusion does not take
+        the end for a fault."""
+        for _ in self.session.get(self.keys.leave, payload=wire.dumps({"camera": self.camera}),
+                                  timeout=2.0):
+            pass
 
     def close(self) -> None:
         self._stop.set()

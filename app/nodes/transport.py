@@ -111,9 +111,13 @@ def node_config(fusion: str | None, keys: str | Path | None, timeout_s: float = 
         conf.insert_json5("connect/endpoints",
                           json.dumps([_endpoint(host, port, keys is not None)]))
         conf.insert_json5("scouting/multicast/enabled", "false")
-    elif keys is None:
-        # scouting on loopback only: without keys the cluster never leaves this host
-        conf.insert_json5("scouting/multicast/interface", '"lo"')
+    else:
+        # a node is the fusion's client only: never a peer that scouting also finds
+        # (a program reading the poses, say)
+        conf.insert_json5("scouting/multicast/autoconnect", '{"client": ["router"]}')
+        if keys is None:
+            # scouting on loopback only: without keys the cluster never leaves this host
+            conf.insert_json5("scouting/multicast/interface", '"lo"')
     if keys is not None:
         _tls(conf, check_keys(keys))
     return conf

@@ -11,6 +11,7 @@ keys, under ``kickcap/<rig>`` (``<rig>``: the rig file's name without ``.yaml``)
                            test (attachment: the blocks, np.packbits)
     fusion/alive           liveliness token: the fusion is up
     fusion/join            queryable: a node asks to join, the reply says yes or why not
+    fusion/leave           queryable: a node says its frames have ended (a take's end)
     fusion/clock           queryable: the fusion's clock, for the nodes' offset estimates
     session                fusion -> all: the session's epoch (its clock), once a second
     pose                   fusion -> all: each fused pose (what a robot subscribes to)
@@ -61,6 +62,7 @@ class Keys:
         self.floor_all = f"{self.base}/camera/*/floor"
         self.fusion_alive = f"{self.base}/fusion/alive"
         self.join = f"{self.base}/fusion/join"
+        self.leave = f"{self.base}/fusion/leave"
         self.clock = f"{self.base}/fusion/clock"
         self.session = f"{self.base}/session"
         self.pose = f"{self.base}/pose"

@@ -195,9 +195,10 @@ class Engine:
         (:class:`mocap.engine.analysis.ViewAnalysis`).
 
         Each camera's step is independent; the hints are the previous pose projected,
-        so this could run in another process (see :mod:`app.live.distributed`). With the
-        analysis process, the silhouettes are also sampled on the trunk's hull grid
-        (where the last torso was), which :meth:`fuse` then needs only to combine.
+        so it runs as well in a process of its own on another machine (a camera
+        node, with :func:`rig_hints`). With the analysis process, the silhouettes are
+        also sampled on the trunk's hull grid (where the last torso was), which
+        :meth:`fuse` then needs only to combine.
         """
         self.views.check_frames(frames)
         return self.views.analyze(frames, self._hints(), self._grid())
