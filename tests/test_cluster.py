@@ -268,3 +268,27 @@ def test_records_and_floor_blocks_cross_the_wire_unchanged(take):
     payload, blob = wire.encode_record(next(iter(records.values())), 0, 0.0, 0.0, 0.0)
     with pytest.raises(wire.WireError, match="blobs"):
         wire.decode_record(payload, blob[:100])
+
+
+def test_nodes_on_live_devices_stamp_frames_at_capture(take):
+    """Six nodes whose cameras are devices (the take's videos, paced as cameras, each
+    started on its own: not synchronised), their plates loaded as play loads them."""
+    port = free_port()
+    fuse = kickcap("fuse", "--rig", take / "rig.yaml", "--body", take / "body.yaml",
+                   "--listen", f"127.0.0.1:{port}", "--seconds", "3", "--json",
+                   "--join-seconds", "60")
+    nodes = [kickcap("node", "--rig", take / "rig.yaml", "--camera", cam, "--device",
+                     take / "video" / f"{cam}.mp4", "--loop", "--background",
+                     take / "background", "--fusion", f"127.0.0.1:{port}", "--json")
+             for cam in cameras(take)]
+    results = finish([*nodes, fuse], timeout=120)
+    for code, text in results:
+        assert code == 0, text
+    s = summary_of(results[-1][1])
+    assert s["fused"] >= 20, s
+    for cam, n in s["nodes"].items():
+        assert n["records"] >= 5 and n["used"] >= 5, (cam, n)
+        # capture to arrival, on the fusion's clock: positive, and well under a second
+        assert 0 < n["latency_ms"]["median"] < 500, (cam, n)
+    sent = [summary_of(text) for _, text in results[:-1]]
+    assert all(n["frames"] >= 5 for n in sent), sent

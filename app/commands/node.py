@@ -32,8 +32,8 @@ def register(sub) -> None:
                         "(the engine's own poses, frame for frame, at whatever rate that "
                         "allows)")
     p.add_argument("--loop", action="store_true",
-                   help="with --take: play it again from the start at its end, until "
-                        "--frames or stopped")
+                   help="play the take (or a video file as --device) again from the start "
+                        "at its end, until --frames or stopped")
     p.add_argument("--frames", type=int, help="stop after this many frames")
     p.add_argument("--seconds", type=float, help="with --device: stop after this long")
     p.add_argument("--no-floor-test", action="store_true",
@@ -130,7 +130,7 @@ def _source(args, rig, clock):
                              f"{plate.shape[0]}, {args.rig} says size {want[1]}x{want[0]}")
         return take, plate
     device = int(args.device) if str(args.device).isdigit() else args.device
-    grabber = Grabber(name, device, clock=clock)
+    grabber = Grabber(name, device, clock=clock, loop=args.loop)
     if args.background:
         return grabber, _plate_file(args.background, name)
     print(f"camera {name}: step out of view: capturing the empty scene for "

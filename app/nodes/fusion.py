@@ -1,18 +1,20 @@
 """The fusion: the camera nodes' records in, poses out (the paper's 3DPM).
 
-:class:`Fusion` answers the nodes' join and clock queries, follows their liveliness
-tokens (a node that stops is reported by name; one that comes back is used again),
-and groups their records by capture time: each record's stamp, moved onto the
-fusion's clock by the node's own offset estimate, joins the group whose stamp agrees
-within half a frame. A group is ready when every live node has a record in it, or
-``wait_s`` after its first record arrived (a late or missing camera's frame is fused
-without it). The newest ready group is fused (:meth:`mocap.engine.engine.Engine.fuse`,
-the engine's own fusion); older unfused groups are dropped, as a live loop drops
-stale frames, and records that come after their group was fused are counted late.
+:class:`Fusion` answers the nodes' join, leave and clock queries, follows their
+liveliness tokens (a node that stops is reported by name; one that comes back is used
+again), and groups their records by capture time. Each record's stamp, moved onto the
+fusion's clock by the node's own offset estimate, falls in the frame of the session's
+grid nearest it (frame ``n`` at epoch + ``n / fps``), so cameras that are not
+synchronised still meet in one frame; a take's frames fall on the grid exactly. A
+group is ready when every live node has a record in it, or ``wait_s`` after its first
+record arrived (a late or missing camera's frame is fused without it). The newest
+ready group is fused (:meth:`mocap.engine.engine.Engine.fuse`, the engine's own
+fusion); older unfused groups are dropped, as a live loop drops stale frames, and
+records that come after their frame was fused are counted late.
 
 Per node it measures: the clock offset (the node's estimate, fusion minus node), the
 latency (arrival on the fusion's clock minus the capture stamp on it) and the skew
-(the stamp minus its group's median stamp).
+(the stamp minus the median stamp of the frame it was fused in).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from mocap.model import Body, Pose, Rig
 
 @dataclass
 class Group:
-    stamp: float  # the first record's stamp, fusion clock
+    frame: int  # the session's frame: stamps nearest epoch + frame / fps
     first: float  # when its first record arrived, fusion clock
     records: dict = field(default_factory=dict)  # camera -> ViewRecord
     stamps: dict = field(default_factory=dict)  # camera -> stamp (fusion clock)
@@ -79,7 +81,7 @@ class Fusion:
         self.rig, self.body, self.session, self.clock = rig, body, session, clock
         self.keys = k = wire.Keys(rig_id)
         self.digest = wire.rig_digest(rig)
-        self.wait_s, self.tol = wait_s, 0.5 / rig.fps
+        self.wait_s = wait_s
         # the fusion never sees images: its engine needs no backgrounds
         blank = {c.name: np.zeros((c.size[1], c.size[0], 3), np.uint8) for c in rig}
         params = params or EngineParams()
@@ -89,8 +91,8 @@ class Fusion:
         self.events: list[dict] = []  # joined / stopped / refused, fusion clock
         self.messages: list[str] = []
         self.epoch: float | None = None
-        self.groups: list[Group] = []
-        self.fused_stamp = -np.inf
+        self.groups: dict[int, Group] = {}
+        self.fused_frame = -(2**62)
         self.skipped = 0
         self.latency_ms: list[float] = []  # capture stamp -> pose sent
         self._cv = threading.Condition()
@@ -205,16 +207,19 @@ class Fusion:
             info.records += 1
             info.offset_ms = 1000 * float(head["offset"])
             info.latency_ms.append(1000 * (now - stamp))
-            if stamp <= self.fused_stamp + self.tol:
+            if self.epoch is None:
+                return  # before the session (a node sends only after it)
+            frame = int(round((stamp - self.epoch) * self.rig.fps))
+            if frame <= self.fused_frame:
                 info.late += 1
                 return
-            group = min((g for g in self.groups if abs(g.stamp - stamp) <= self.tol),
-                        key=lambda g: abs(g.stamp - stamp), default=None)
+            group = self.groups.get(frame)
             if group is None:
-                group = Group(stamp, now)
-                self.groups.append(group)
-            group.records[cam] = rec
-            group.stamps[cam] = stamp
+                group = self.groups[frame] = Group(frame, now)
+            mid = self.epoch + frame / self.rig.fps
+            if cam not in group.stamps or abs(stamp - mid) < abs(group.stamps[cam] - mid):
+                group.records[cam] = rec  # (two of one camera's frames: the nearer)
+                group.stamps[cam] = stamp
             self._cv.notify_all()
 
     # --- the session ---------------------------------------------------------------------
@@ -239,9 +244,9 @@ class Fusion:
 
     def _ready(self, now: float) -> Group | None:
         want = {c for c, n in self.nodes.items() if n.live and not n.ended}
-        ready = [g for g in self.groups
+        ready = [g for g in self.groups.values()
                  if (want and want <= set(g.records)) or now - g.first >= self.wait_s]
-        return max(ready, key=lambda g: g.stamp) if ready else None
+        return max(ready, key=lambda g: g.frame) if ready else None
 
     def next_group(self, timeout_s: float) -> Group | None:
         """The newest ready group (waiting up to ``timeout_s`` for one), removed with
@@ -257,10 +262,9 @@ class Fusion:
                     return None
                 # a group waiting for a missing camera becomes ready by the clock
                 self._cv.wait(min(left, 0.005) if self.groups else left)
-            older = [o for o in self.groups if o.stamp < g.stamp]
-            self.skipped += len(older)
-            self.groups = [o for o in self.groups if o.stamp > g.stamp]
-            self.fused_stamp = g.stamp
+            self.skipped += sum(f < g.frame for f in self.groups)
+            self.groups = {f: o for f, o in self.groups.items() if f > g.frame}
+            self.fused_frame = g.frame
             return g
 
     @property
@@ -274,7 +278,7 @@ class Fusion:
     def fuse(self, group: Group) -> Pose:
         """Fuse one group (its records in rig order) and send the pose to everyone."""
         records = {c.name: group.records[c.name] for c in self.rig if c.name in group.records}
-        frame = int(round((group.stamp - (self.epoch or 0.0)) * self.rig.fps))
+        frame = group.frame
         pose = self.engine.fuse(records, t=frame / self.rig.fps)
         pose.frame = frame
         med = float(np.median(list(group.stamps.values())))
@@ -292,8 +296,8 @@ class Fusion:
         held = self.engine.previous
         held = pose.positions if held is None else held
         lost = self.engine.diagnostics.lost
-        self._pose_pub.put(wire.encode_pose(pose, group.stamp, held, lost, sorted(records)))
-        self.latency_ms.append(1000 * (self.clock() - group.stamp))
+        self._pose_pub.put(wire.encode_pose(pose, med, held, lost, sorted(records)))
+        self.latency_ms.append(1000 * (self.clock() - med))
         return pose
 
     def node_summary(self) -> dict:

@@ -241,7 +241,7 @@ class CameraNode:
             return
         with self._cv:
             got = self._floors.setdefault(name, {})
-            got[float(head["stamp"])] = blocks
+            got[int(head["frame"])] = blocks
             while len(got) > 8:
                 got.pop(min(got))
             self._cv.notify_all()
@@ -263,18 +263,11 @@ class CameraNode:
             return self._cv.wait_for(lambda: self._hint_frame >= frame or self.stopped,
                                      timeout_s) and not self.stopped
 
-    def _others_floor(self, stamp: float) -> dict[str, np.ndarray]:
-        """The other live nodes' blocks of the frame stamped ``stamp`` (fusion clock),
-        waiting up to ``floor_wait_s`` for them."""
-        tol = 0.5 / self._fps
-
+    def _others_floor(self, frame: int) -> dict[str, np.ndarray]:
+        """The other live nodes' blocks of the session's frame ``frame``, waiting up to
+        ``floor_wait_s`` for them."""
         def found():
-            out = {}
-            for name, got in self._floors.items():
-                near = [s for s in got if abs(s - stamp) <= tol]
-                if near:
-                    out[name] = got[min(near, key=lambda s: abs(s - stamp))]
-            return out
+            return {name: got[frame] for name, got in self._floors.items() if frame in got}
 
         t0 = time.perf_counter()
         with self._cv:
@@ -296,10 +289,12 @@ class CameraNode:
         stamp = fusion_stamp - offset
         verdict = None
         if self.floor is not None:
+            # the session's frame this capture falls in, as the fusion will place it
+            grid = int(round((fusion_stamp - (self._epoch or 0.0)) * self._fps))
             marks = self.floor.marks(self.camera, image)
-            head, bits = wire.encode_floor(self.camera, frame, fusion_stamp, marks[0])
+            head, bits = wire.encode_floor(self.camera, grid, fusion_stamp, marks[0])
             s.put(k.floor(self.camera), head, attachment=bits)
-            differs = self._others_floor(fusion_stamp)
+            differs = self._others_floor(grid)
             differs[self.camera] = marks[0]
             verdict = self.floor.verdict(self.camera, marks, differs)
         with self._cv:
@@ -392,14 +387,16 @@ def play_take(node: CameraNode, reader, count: int, frames: int | None = None,
 
 def play_device(node: CameraNode, grabber, frames: int | None = None,
                 seconds: float | None = None) -> None:
-    """A live camera's newest frame at the rig's rate, stamped with its capture time
-    (``grabber``: an :class:`app.live.capture.Grabber` on the node's clock)."""
+    """A live camera's frames, each analysed as soon as it comes (at most the rig's
+    rate: a faster camera's frames in between are passed over) and stamped with its
+    capture time (``grabber``: an :class:`app.live.capture.Grabber` on the node's
+    clock)."""
     node.wait_epoch()
     if node.stopped:
         return
-    dt = 1.0 / node._fps
+    least = 0.9 / node._fps
     start = node.clock()
-    last_seq, k = -1, 0
+    last_seq, last_t, k = -1, -np.inf, 0
     while not node.stopped:
         if frames is not None and k >= frames:
             break
@@ -408,14 +405,11 @@ def play_device(node: CameraNode, grabber, frames: int | None = None,
         if grabber.ended:
             break
         got = grabber.newest()
-        if got is None or got.seq == last_seq:
-            time.sleep(dt / 4)
+        if got is None or got.seq == last_seq or got.t - last_t < least:
+            time.sleep(0.002)
             continue
-        last_seq = got.seq
+        last_seq, last_t = got.seq, got.t
         node.process(got.image, got.seq, got.t)
         k += 1
-        wait = start + k * dt - node.clock()
-        if wait > 0:
-            time.sleep(wait)
     if not node.stopped:
         node.end()
