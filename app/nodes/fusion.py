@@ -133,20 +133,23 @@ class Fusion:
         try:
             ask = wire.loads(query.payload.to_bytes() if query.payload else b"", "join")
             cam = str(ask.get("camera"))
-            why = None
+            why, busy = None, False
             if ask.get("rig") != self.digest:
                 why = (f"its rig file is not the fusion's (digest {ask.get('rig')}, the "
                        f"fusion's {self.digest}): give every node the same rig file")
             elif cam not in self.nodes:
                 why = f"camera '{cam}' is not in the rig (cameras: {', '.join(self.rig.names)})"
             elif self.nodes[cam].live:
+                # (a machine that went down keeps its token until its lease ends)
                 why = f"camera '{cam}' already has a live node"
+                busy = True
         except wire.WireError as err:
-            cam, why = "?", str(err)
+            cam, why, busy = "?", str(err), False
         if why is not None:
-            self._say(f"refused a node: {why}")
+            self._say(f"refused a node: {why}", once=f"refused {cam} {why}")
             self._event("refused", cam, why=why)
-            query.reply(query.key_expr, wire.dumps({"ok": False, "why": why}))
+            query.reply(query.key_expr, wire.dumps({"ok": False, "why": why,
+                                                    "retry": busy}))
             return
         query.reply(query.key_expr, wire.dumps({"ok": True, "t": self.clock(),
                                                 "epoch": self.epoch, "fps": self.rig.fps}))
@@ -269,11 +272,12 @@ class Fusion:
 
     @property
     def ended(self) -> bool:
-        """Every node that joined has ended its frames (a take's end) and gone."""
+        """Every node that joined has ended its frames (a take's end) and gone; a node
+        that stopped without saying so is a fault, not an end."""
         with self._cv:
             joined = [n for n in self.nodes.values() if n.joins]
-            return bool(joined) and all(n.ended or not n.live for n in joined) and \
-                not self.groups
+            return (bool(joined) and all(n.ended and not n.live for n in joined)
+                    and not self.groups)
 
     def fuse(self, group: Group) -> Pose:
         """Fuse one group (its records in rig order) and send the pose to everyone."""

@@ -113,28 +113,28 @@ class CameraNode:
         end = time.monotonic() + timeout_s
         while True:
             t0 = self.clock()
-            replies = list(s.get(k.join, payload=ask, timeout=2.0))
+            replies = [r.ok for r in s.get(k.join, payload=ask, timeout=2.0) if r.ok is not None]
             t2 = self.clock()
-            for r in replies:
-                if r.ok is None:
-                    continue
+            msg = None
+            if replies:
                 try:
-                    msg = wire.loads(r.ok.payload.to_bytes(), "the fusion's answer to join")
+                    msg = wire.loads(replies[0].payload.to_bytes(), "the fusion's answer to join")
                 except wire.WireError as err:
                     raise Refused(f"camera '{self.camera}': {err}") from None
-                if not msg.get("ok"):
-                    raise Refused(f"the fusion refused camera '{self.camera}': {msg['why']}")
-                self._clock_sample(t0, float(msg["t"]), t2)
-                if msg.get("epoch") is not None:
-                    self._set_epoch(float(msg["epoch"]))
-                break
-            else:
-                if time.monotonic() > end:
+            # no answer yet, or the camera's old node's token has not gone yet: ask again
+            if msg is None or (not msg.get("ok") and msg.get("retry")):
+                if time.monotonic() < end:
+                    time.sleep(0.2)
+                    continue
+                if msg is None:
                     raise OSError(f"no fusion answered on {k.join} within {timeout_s:.0f} s "
                                   f"(is 'kickcap fuse' running for rig '{k.rig}', "
                                   f"and are the keys the same?)")
-                time.sleep(0.2)
-                continue
+            if not msg.get("ok"):
+                raise Refused(f"the fusion refused camera '{self.camera}': {msg['why']}")
+            self._clock_sample(t0, float(msg["t"]), t2)
+            if msg.get("epoch") is not None:
+                self._set_epoch(float(msg["epoch"]))
             break
         self._token = s.liveliness().declare_token(k.alive(self.camera))
         self._clock_thread = threading.Thread(target=self._clock_loop, daemon=True,
