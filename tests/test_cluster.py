@@ -194,8 +194,16 @@ def test_another_rig_or_wire_version_is_refused_on_both_sides(take, tmp_path):
                    "--seconds", "3", "--join-seconds", "1")
     moved = kickcap("node", "--rig", other / "rig.yaml", "--camera", "h0", "--take", take,
                     "--fusion", f"127.0.0.1:{port}", "--join-seconds", "30")
-    code, text = finish([moved])[0]
+    # a node of the next wire version: a real node process whose wire module says 2
+    newer = subprocess.Popen(
+        [sys.executable, "-c", "import sys, app.nodes.wire as w; w.WIRE = 2; "
+         "from app.cli import main; sys.exit(main(sys.argv[1:]))", "node", "--rig",
+         str(take / "rig.yaml"), "--camera", "h1", "--take", str(take), "--fusion",
+         f"127.0.0.1:{port}", "--join-seconds", "30"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    (code, text), (code2, text2) = finish([moved, newer])
     assert code == 2 and "its rig file is not the fusion's" in text, text
+    assert code2 == 2 and "wire version 1, this side speaks 2" in text2, text2
 
     session = transport.open_session(transport.node_config(f"127.0.0.1:{port}", None), "t")
     try:
@@ -210,8 +218,6 @@ def test_another_rig_or_wire_version_is_refused_on_both_sides(take, tmp_path):
         from mocap.model import Rig
 
         digest = wire.rig_digest(Rig.load(take / "rig.yaml"))
-        newer = ask(json.dumps({"wire": wire.WIRE + 1, "camera": "h0", "rig": digest}).encode())
-        assert not newer["ok"] and f"wire version {wire.WIRE + 1}" in newer["why"]
         stranger = ask(wire.dumps({"camera": "h9", "rig": digest}))
         assert not stranger["ok"] and "not in the rig" in stranger["why"]
         # records of another version are refused, and said so once
@@ -223,7 +229,7 @@ def test_another_rig_or_wire_version_is_refused_on_both_sides(take, tmp_path):
     code, text = finish([fuse])[0]
     assert code == 0, text
     assert "refused a node: its rig file is not the fusion's" in text
-    assert f"wire version {wire.WIRE + 1}" in text and "not in the rig" in text
+    assert "join: wire version 2, this side speaks 1" in text and "not in the rig" in text
     assert text.count("camera h3: records refused: record: wire version 7") == 1, text
 
 

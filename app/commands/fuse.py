@@ -166,7 +166,9 @@ def _session(args, rig, body, fusion, say) -> dict:
     time.sleep(max(0.0, fusion.epoch + 0.5 / rig.fps - fusion.clock()))
     clock = RealClock()
     session = Session(lambda fps, **st: Loop(fps, clock, **st), stages.source, stages, world,
-                      renderer, sinks=[sink], fps=rig.fps, keep_poses=False)
+                      renderer, sinks=[sink], fps=rig.fps, keep_poses=False,
+                      status=lambda: {c: "no node" if not n.live else "no record"
+                                      for c, n in fusion.nodes.items()})
     said = {"t": -1.0}
 
     def announce(st):  # the session's epoch once a second (a slot dropped or not)

@@ -103,12 +103,15 @@ class Session:
         keep_poses: keep every pose (and truth) in ``log`` (a demo scores them at the
             end); a long live session writes them out through a sink instead, so its
             memory does not grow.
+        status: ``() -> {camera: word}`` for the tiles of cameras without a frame, where
+            there is no monitor to say (the cluster's fusion: "no node").
     """
 
     def __init__(self, loop_factory: Callable[..., Loop], source, engine: Engine, world,
                  renderer=None, truth=None, sinks=(), fps: int = 15, monitor=None,
-                 keep_poses: bool = True) -> None:
+                 keep_poses: bool = True, status=None) -> None:
         self.source, self.engine, self.world = source, engine, world
+        self.status = status
         self.renderer, self.truth, self.sinks = renderer, truth, list(sinks)
         self.monitor, self.keep_poses = monitor, keep_poses
         self.log = SessionLog()
@@ -156,7 +159,8 @@ class Session:
             return
         pic = self.renderer.render(self.world.state())
         status = ({n: self.monitor.status(n) for n in state.frames}
-                  if self.monitor is not None else None)
+                  if self.monitor is not None else
+                  self.status() if self.status is not None else None)
         strip = camera_strip(state.frames, self.engine.diagnostics.records, pic.shape[1],
                              status=status)
         stats = self.loop.stats
