@@ -118,7 +118,7 @@ def _source(args, rig, clock):
 
         take = Take.open(args.take)
         if args.background:
-            plate = _plate_file(args.background, name)
+            plate = _plate_file(args.background, rig, name)
         elif take.backgrounds is not None:
             plate = take.backgrounds[name]
         else:
@@ -132,7 +132,7 @@ def _source(args, rig, clock):
     device = int(args.device) if str(args.device).isdigit() else args.device
     grabber = Grabber(name, device, clock=clock, loop=args.loop)
     if args.background:
-        return grabber, _plate_file(args.background, name)
+        return grabber, _plate_file(args.background, rig, name)
     print(f"camera {name}: step out of view: capturing the empty scene for "
           f"{args.background_seconds} s", flush=True)
     shots, end = [], time.monotonic() + args.background_seconds
@@ -148,14 +148,8 @@ def _source(args, rig, clock):
     return grabber, np.median(np.stack(shots), axis=0).astype(np.uint8)
 
 
-def _plate_file(folder, name):
-    from pathlib import Path
 
-    import cv2
+def _plate_file(folder, rig, name):
+    from app.live.capture import load_plates
 
-    path = Path(folder) / f"{name}.png"
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if img is None:
-        raise OSError(f"{path}: missing or not an image (the background needs one PNG per "
-                      f"camera, named after it)")
-    return img
+    return load_plates(folder, rig.subset([name]))[name]
