@@ -223,6 +223,14 @@ def test_another_rig_or_wire_version_is_refused_on_both_sides(take, tmp_path):
         # records of another version are refused, and said so once
         session.put(keys.record("h3"), json.dumps({"wire": 7, "camera": "h3"}).encode(),
                     encoding=zenoh.Encoding.APPLICATION_JSON)
+        # a record without its fields, and one stamped an hour ahead: said, not fused,
+        # and no callback raises
+        session.put(keys.record("h4"), wire.dumps({"camera": "h4"}))
+        from mocap.views.analyzer import ViewRecord
+
+        ahead, blob = wire.encode_record(ViewRecord("h0", "side"), 0, time.time() + 3600, 0.0,
+                                         time.time())
+        session.put(keys.record("h0"), ahead, attachment=blob)
         time.sleep(0.3)
     finally:
         session.close()
@@ -231,6 +239,9 @@ def test_another_rig_or_wire_version_is_refused_on_both_sides(take, tmp_path):
     assert "refused a node: its rig file is not the fusion's" in text
     assert "join: wire version 2, this side speaks 1" in text and "not in the rig" in text
     assert text.count("camera h3: records refused: record: wire version 7") == 1, text
+    assert "camera h4: records refused: record from camera 'h4': field 'stamp'" in text
+    assert "camera h0: records refused: stamped +3600" in text
+    assert "Traceback" not in text and "callback error" not in text, text
 
 
 def test_beyond_loopback_needs_keys_and_bad_addresses_are_named():
@@ -264,6 +275,7 @@ def test_records_and_floor_blocks_cross_the_wire_unchanged(take):
             assert np.array_equal(getattr(back, name), getattr(rec, name), equal_nan=True)
         assert back.features.keys() == rec.features.keys()
         assert len(payload) + len(blob) < 40_000  # a VGA view's record on the wire
+        json.loads(payload, parse_constant=lambda c: pytest.fail(f"{c} in a payload"))
     blocks = (np.random.default_rng(0).random((120, 160)) > 0.5).astype(np.uint8) * 255
     head, back = wire.decode_floor(*wire.encode_floor("h0", 2, 1.0, blocks))
     assert np.array_equal(back, blocks) and head["camera"] == "h0"
@@ -298,3 +310,16 @@ def test_nodes_on_live_devices_stamp_frames_at_capture(take):
         assert 0 < n["latency_ms"]["median"] < 500, (cam, n)
     sent = [summary_of(text) for _, text in results[:-1]]
     assert all(n["frames"] >= 5 for n in sent), sent
+
+
+def test_keys_name_the_camera_and_the_digest_ignores_devices(take):
+    import dataclasses
+
+    from app.nodes import wire
+    from mocap.model import Rig
+
+    assert wire.Keys("camera").camera_of("kickcap/camera/camera/h0/record") == "h0"
+    rig = Rig.load(take / "rig.yaml")
+    moved = type(rig)(tuple(dataclasses.replace(c, device="/dev/video0") for c in rig),
+                      fps=rig.fps)
+    assert wire.rig_digest(moved) == wire.rig_digest(rig)

@@ -148,10 +148,11 @@ def _session(args, rig, body, fusion, say) -> dict:
     stages = _Stages(fusion, rig, pictures, on_pose)
 
     def sink(picture, pose):
-        for line in fusion.messages[stages.said:]:
+        new = fusion.messages[stages.said:]
+        stages.said += len(new)
+        for line in new:
             say(line)
             session.log.messages.append(line)
-        stages.said = len(fusion.messages)
         if picture is None:
             return
         _node_lines(picture, fusion.node_summary())

@@ -54,6 +54,14 @@ def run(args) -> int:
 
     if args.frames is not None and args.frames < 1:
         raise InputError(f"--frames: expected a positive count, got {args.frames}")
+    if args.lockstep and not args.take:
+        raise InputError("--lockstep: only with --take (a live camera does not wait)")
+    if args.seconds is not None and (args.take or not args.seconds > 0):
+        raise InputError("--seconds: a positive number, with --device (a take plays its "
+                         "frames: use --frames)")
+    if not args.background_seconds > 0:
+        raise InputError(f"--background-seconds: expected a positive number, got "
+                         f"{args.background_seconds}")
     rig = Rig.load(args.rig)
     if args.camera not in rig.names:
         raise InputError(f"--camera {args.camera}: not in {args.rig} (cameras: "
@@ -124,29 +132,44 @@ def _source(args, rig, clock):
         else:
             raise InputError(f"{args.take}: the take has no background/ plates; give "
                              f"--background DIR")
-        want = tuple(rig[name].size[::-1])
-        if plate.shape[:2] != want:
-            raise InputError(f"background of camera '{name}' is {plate.shape[1]}x"
-                             f"{plate.shape[0]}, {args.rig} says size {want[1]}x{want[0]}")
+        _check_plate(plate, rig, name, args.rig)
         return take, plate
     device = int(args.device) if str(args.device).isdigit() else args.device
     grabber = Grabber(name, device, clock=clock, loop=args.loop)
-    if args.background:
-        return grabber, _plate_file(args.background, rig, name)
-    print(f"camera {name}: step out of view: capturing the empty scene for "
-          f"{args.background_seconds} s", flush=True)
-    shots, end = [], time.monotonic() + args.background_seconds
-    while time.monotonic() < end or not shots:
-        got = grabber.newest()
-        if got is not None:
-            shots.append(got.image)
-        time.sleep(args.background_seconds / 15)
-        if time.monotonic() > end + 5 and not shots:
-            grabber.close()
-            raise OSError(f"camera {name}: no frame from device {args.device!r} in "
-                          f"{args.background_seconds + 5:.0f} s")
-    return grabber, np.median(np.stack(shots), axis=0).astype(np.uint8)
+    try:
+        return grabber, _device_plate(args, rig, name, grabber)
+    except BaseException:
+        grabber.close()
+        raise
 
+
+def _device_plate(args, rig, name, grabber):
+    """The plate of a live camera: loaded (``--background``), or the median of its
+    frames over ``--background-seconds`` with nobody in view."""
+    if args.background:
+        plate = _plate_file(args.background, rig, name)
+    else:
+        print(f"camera {name}: step out of view: capturing the empty scene for "
+              f"{args.background_seconds} s", flush=True)
+        shots, end = [], time.monotonic() + args.background_seconds
+        while time.monotonic() < end or not shots:
+            got = grabber.newest()
+            if got is not None:
+                shots.append(got.image)
+            time.sleep(args.background_seconds / 15)
+            if time.monotonic() > end + 5 and not shots:
+                raise OSError(f"camera {name}: no frame from device {args.device!r} in "
+                              f"{args.background_seconds + 5:.0f} s")
+        plate = np.median(np.stack(shots), axis=0).astype(np.uint8)
+    _check_plate(plate, rig, name, args.rig)
+    return plate
+
+
+def _check_plate(plate, rig, name, rig_path) -> None:
+    w, h = rig[name].size
+    if plate.shape[:2] != (h, w):
+        raise InputError(f"background of camera '{name}' is {plate.shape[1]}x"
+                         f"{plate.shape[0]}; {rig_path} field 'size' says {w}x{h}")
 
 
 def _plate_file(folder, rig, name):

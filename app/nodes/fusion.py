@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,14 +49,14 @@ class NodeInfo:
     used: int = 0
     late: int = 0
     offset_ms: float = float("nan")
-    latency_ms: list = field(default_factory=list)
-    skew_ms: list = field(default_factory=list)
+    latency_ms: deque = field(default_factory=lambda: deque(maxlen=2000))  # the last ones
+    skew_ms: deque = field(default_factory=lambda: deque(maxlen=2000))
     ended: bool = False
     back_at: float | None = None  # when it rejoined, until its camera is used again
 
     def summary(self) -> dict:
         def stats(v):
-            a = np.abs(np.asarray(v[-2000:], float)) if v else None
+            a = np.abs(np.asarray(v, float)) if v else None
             return None if a is None else {"median": round(float(np.median(a)), 1),
                                            "p95": round(float(np.percentile(a, 95)), 1)}
 
@@ -69,12 +70,18 @@ class NodeInfo:
 class Fusion:
     """The fusion side of the cluster (see the module's docstring).
 
+    A record stamped more than ``STAMP_REACH_S`` from the fusion's clock (a node's
+    clock that stepped, a corrupt stamp) is refused: it would otherwise found a frame
+    far ahead that every other record then counts as late.
+
     Args:
         rig, rig_id, body: the cameras, their name in the key expressions, the person.
         session: an open Zenoh session (the fusion is the router).
         wait_s: how long a group waits for its missing cameras after its first record.
         clock: ``() -> seconds`` (``time.time``: the nodes' stamps are wall-clock times).
     """
+
+    STAMP_REACH_S = 5.0
 
     def __init__(self, rig: Rig, rig_id: str, body: Body, session, wait_s: float = 0.1,
                  params: EngineParams | None = None, clock=time.time) -> None:
@@ -94,17 +101,21 @@ class Fusion:
         self.groups: dict[int, Group] = {}
         self.fused_frame = -(2**62)
         self.skipped = 0
-        self.latency_ms: list[float] = []  # capture stamp -> pose sent
+        self.latency_ms: deque = deque(maxlen=5000)  # capture stamp -> pose sent
         self._cv = threading.Condition()
         self._said: set[str] = set()
         self._token = session.liveliness().declare_token(k.fusion_alive)
         self._ents = [
-            session.declare_queryable(k.join, self._on_join),
-            session.declare_queryable(k.clock, self._on_clock),
-            session.declare_queryable(k.leave, self._on_leave),
-            session.declare_subscriber(k.records_all, self._on_record),
-            session.liveliness().declare_subscriber(k.alive_all, self._on_alive,
-                                                    history=True),
+            session.declare_queryable(k.join, self._guarded(self._on_join, "join")),
+            session.declare_queryable(k.clock, self._guarded(self._on_clock,
+                                                             "clock")),
+            session.declare_queryable(k.leave, self._guarded(self._on_leave,
+                                                             "leave")),
+            session.declare_subscriber(k.records_all, self._guarded(self._on_record,
+                                                                    "records")),
+            session.liveliness().declare_subscriber(
+                k.alive_all, self._guarded(self._on_alive, "liveliness"),
+                history=True),
         ]
         import zenoh
 
@@ -124,10 +135,25 @@ class Fusion:
                 self._said.add(once)
             self.messages.append(text)
 
-    def _event(self, kind: str, camera: str, **more) -> None:
+    def _event(self, kind: str, camera: str, once: str | None = None, **more) -> None:
         with self._cv:
+            if once is not None:
+                if once in self._said:
+                    return
+                self._said.add(once)
             self.events.append({"type": kind, "camera": camera, "t": round(self._t(), 3),
                                 **more})
+
+    def _guarded(self, fn, what: str):
+        """A callback that never raises into Zenoh: a message it cannot handle is said
+        once (per kind), and the fusion goes on."""
+        def call(arg):
+            try:
+                fn(arg)
+            except Exception as err:  # noqa: BLE001 - a bad message must not stop anything
+                self._say(f"{what}: a message could not be handled ({type(err).__name__}: "
+                          f"{err}); it is ignored", once=f"bad {what} {type(err).__name__}")
+        return call
 
     def _on_join(self, query) -> None:
         try:
@@ -147,7 +173,7 @@ class Fusion:
             cam, why, busy = "?", str(err), False
         if why is not None:
             self._say(f"refused a node: {why}", once=f"refused {cam} {why}")
-            self._event("refused", cam, why=why)
+            self._event("refused", cam, why=why, once=f"event {cam} {why}")
             query.reply(query.key_expr, wire.dumps({"ok": False, "why": why,
                                                     "retry": busy}))
             return
@@ -206,6 +232,11 @@ class Fusion:
             return
         info = self.nodes[cam]
         stamp = float(head["stamp"]) + float(head["offset"])
+        if not abs(stamp - now) <= self.STAMP_REACH_S:
+            self._say(f"camera {cam}: records refused: stamped {stamp - now:+.1f} s from the "
+                      f"fusion's clock (more than {self.STAMP_REACH_S:.0f} s; is its clock "
+                      f"stepping?)", once=f"stamp {cam}")
+            return
         with self._cv:
             info.records += 1
             info.offset_ms = 1000 * float(head["offset"])
@@ -213,6 +244,8 @@ class Fusion:
             if self.epoch is None:
                 return  # before the session (a node sends only after it)
             frame = int(round((stamp - self.epoch) * self.rig.fps))
+            if frame < 0:
+                return  # captured before the session's first frame
             if frame <= self.fused_frame:
                 info.late += 1
                 return
@@ -248,7 +281,7 @@ class Fusion:
     def _ready(self, now: float) -> Group | None:
         want = {c for c, n in self.nodes.items() if n.live and not n.ended}
         ready = [g for g in self.groups.values()
-                 if (want and want <= set(g.records)) or now - g.first >= self.wait_s]
+                 if want <= set(g.records) or now - g.first >= self.wait_s]
         return max(ready, key=lambda g: g.frame) if ready else None
 
     def next_group(self, timeout_s: float) -> Group | None:

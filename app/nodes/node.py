@@ -35,6 +35,7 @@ import numpy as np
 
 from app.nodes import wire
 from mocap.engine.engine import rig_hints
+from mocap.errors import InputError
 from mocap.model import Rig
 from mocap.views import Background, ViewAnalyzer
 from mocap.views.floor import FloorTest
@@ -48,7 +49,7 @@ class Refused(RuntimeError):
 class NodeStats:
     frames: int = 0
     skipped: int = 0
-    floor_waits_ms: list[float] = field(default_factory=list)
+    floor_waits_ms: deque = field(default_factory=lambda: deque(maxlen=2000))
     floor_missing: int = 0
     offset_ms: float = float("nan")
     rtt_ms: float = float("nan")
@@ -89,6 +90,7 @@ class CameraNode:
         self._peers: set[str] = set()
         self._floors: dict[str, dict[float, np.ndarray]] = {}
         self._token = None
+        self._floors_token = None
         self._subs = []
         self._stop = threading.Event()
         self._clock_thread = None
@@ -99,15 +101,19 @@ class CameraNode:
     def join(self, timeout_s: float = 10.0) -> None:
         """Ask the fusion to join; Refused with its reason, OSError when none answers
         within ``timeout_s``."""
-        s, k = self.session, self.keys
+        s, k, g = self.session, self.keys, self._guarded
         self._subs += [
-            s.declare_subscriber(k.pose, self._on_pose),
-            s.declare_subscriber(k.session, self._on_session),
-            s.liveliness().declare_subscriber(k.alive_all, self._on_alive, history=True),
-            s.liveliness().declare_subscriber(k.fusion_alive, self._on_fusion, history=True),
+            s.declare_subscriber(k.pose, g(self._on_pose)),
+            s.declare_subscriber(k.session, g(self._on_session)),
+            s.liveliness().declare_subscriber(k.fusion_alive, g(self._on_fusion),
+                                              history=True),
         ]
         if self.floor is not None:
-            self._subs.append(s.declare_subscriber(k.floor_all, self._on_floor))
+            self._subs += [
+                s.declare_subscriber(k.floor_all, g(self._on_floor)),
+                # the nodes whose blocks to wait for: those that send them
+                s.liveliness().declare_subscriber(k.floors_all, g(self._on_alive),
+                                                  history=True)]
         ask = wire.dumps({"camera": self.camera, "rig": wire.rig_digest(self.rig),
                           "t": self.clock()})
         end = time.monotonic() + timeout_s
@@ -137,6 +143,8 @@ class CameraNode:
                 self._set_epoch(float(msg["epoch"]))
             break
         self._token = s.liveliness().declare_token(k.alive(self.camera))
+        if self.floor is not None:
+            self._floors_token = s.liveliness().declare_token(k.floors(self.camera))
         self._clock_thread = threading.Thread(target=self._clock_loop, daemon=True,
                                               name="clock")
         self._clock_thread.start()
@@ -248,12 +256,29 @@ class CameraNode:
 
     # --- per frame -----------------------------------------------------------------------
 
-    def wait_epoch(self, timeout_s: float = 30.0) -> float:
+    def _guarded(self, fn):
+        """A callback that never raises into Zenoh: a message it cannot read is
+        ignored (said once)."""
+        said = []
+
+        def call(arg):
+            try:
+                fn(arg)
+            except Exception as err:  # noqa: BLE001 - a bad message must not stop the node
+                if not said:
+                    said.append(err)
+                    self.say(f"camera {self.camera}: a message could not be read "
+                             f"({type(err).__name__}: {err}); such messages are ignored")
+        return call
+
+    def wait_epoch(self, timeout_s: float | None = None) -> float:
         """The session's epoch on the fusion's clock, once the fusion has started (NaN
-        when the node was stopped first); this node's clock reads it ``offset`` less."""
+        when the node was stopped first); this node's clock reads it ``offset`` less.
+        Without ``timeout_s``, as long as the fusion is there (it may wait long for
+        the other nodes)."""
         with self._cv:
             if not self._cv.wait_for(lambda: self._epoch is not None or self.stopped,
-                                     timeout_s):
+                                     timeout_s):  # (None: no limit)
                 raise OSError(f"the fusion did not start its session within {timeout_s:.0f} s")
             return float("nan") if self._epoch is None else self._epoch
 
@@ -283,6 +308,10 @@ class CameraNode:
                 on_fusion_clock: bool = False) -> None:
         """Analyse one frame (stamped ``stamp``, node clock, or the fusion's with
         ``on_fusion_clock``) and send its record."""
+        if image.dtype != np.uint8 or image.shape != (*self.cam.size[::-1], 3):
+            raise InputError(f"camera '{self.camera}': frame {frame} is {image.dtype} of "
+                             f"shape {image.shape}; the rig says {self.cam.size[0]}x"
+                             f"{self.cam.size[1]} (a uint8 BGR image of that size)")
         s, k = self.session, self.keys
         offset = self.offset  # one estimate for the whole frame
         fusion_stamp = stamp if on_fusion_clock else stamp + offset
@@ -320,9 +349,10 @@ class CameraNode:
 
     def close(self) -> None:
         self._stop.set()
-        if self._token is not None:
-            self._token.undeclare()
-            self._token = None
+        for token in (self._floors_token, self._token):
+            if token is not None:
+                token.undeclare()
+        self._token = self._floors_token = None
         for sub in self._subs:
             sub.undeclare()
         self._subs = []
@@ -352,9 +382,11 @@ def play_take(node: CameraNode, reader, count: int, frames: int | None = None,
     def now():  # the fusion's clock, as this node reads it now
         return node.clock() + node.offset
 
-    k = 0
+    with node._cv:
+        k = node._hint_frame + 1  # a late start, in lockstep: after the last pose
     if not node.lockstep:
-        k = max(0, int(np.floor((now() - epoch) * fps + 1e-9)))  # a late start
+        k = int(np.floor((now() - epoch) * fps + 1e-9))  # a late start: the frame due
+    k = max(0, k)
     while k < last and not node.stopped:
         if node.lockstep:
             if k > 0 and not node.wait_pose(k - 1, 10.0):
@@ -391,7 +423,7 @@ def play_device(node: CameraNode, grabber, frames: int | None = None,
     rate: a faster camera's frames in between are passed over) and stamped with its
     capture time (``grabber``: an :class:`app.live.capture.Grabber` on the node's
     clock)."""
-    node.wait_epoch()
+    epoch = node.wait_epoch()
     if node.stopped:
         return
     least = 0.9 / node._fps
@@ -408,6 +440,8 @@ def play_device(node: CameraNode, grabber, frames: int | None = None,
         if got is None or got.seq == last_seq or got.t - last_t < least:
             time.sleep(0.002)
             continue
+        if got.t + node.offset < epoch:
+            continue  # captured before the session's first frame
         last_seq, last_t = got.seq, got.t
         node.process(got.image, got.seq, got.t)
         k += 1

@@ -20,6 +20,7 @@ from __future__ import annotations
 import datetime
 import ipaddress
 import json
+import os
 from pathlib import Path
 
 from mocap.errors import InputError
@@ -71,6 +72,8 @@ def _tls(conf, keys: Path) -> None:
            # serves every machine, so the host name it names is not checked
            "verify_name_on_connect": False}
     conf.insert_json5("transport/link/tls", json.dumps(tls))
+    # TLS links only: a scouted plain-TCP router (anyone's) is never connected to
+    conf.insert_json5("transport/link/protocols", '["tls"]')
 
 
 def fusion_config(listen: str, keys: str | Path | None, scouting: bool = True):
@@ -188,8 +191,10 @@ def make_keys(out: str | Path, days: int = 825) -> list[Path]:
     written = []
     for fname, data in files.items():
         path = out / fname
-        path.write_bytes(data)
-        if fname.endswith(".key"):
-            path.chmod(0o600)
+        mode = 0o600 if fname.endswith(".key") else 0o644  # keys never readable by others
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(path, mode)
         written.append(path)
     return written

@@ -9,6 +9,7 @@ keys, under ``kickcap/<rig>`` (``<rig>``: the rig file's name without ``.yaml``)
                            and the arrays, binary)
     camera/<name>/floor    node -> nodes: the frame's blocks for the cross-view shadow
                            test (attachment: the blocks, np.packbits)
+    camera/<name>/floors   liveliness token: that node sends floor blocks
     fusion/alive           liveliness token: the fusion is up
     fusion/join            queryable: a node asks to join, the reply says yes or why not
     fusion/leave           queryable: a node says its frames have ended (a take's end)
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 import zlib
 from pathlib import Path
@@ -46,8 +48,11 @@ def rig_name(path: str | Path) -> str:
 
 def rig_digest(rig: Rig) -> str:
     """A short digest of the rig's cameras (names, roles, sizes, calibration): the
-    node and the fusion must hold the same rig file."""
-    text = json.dumps(rig.to_dict(), sort_keys=True, default=float)
+    node and the fusion must hold the same rig file (each machine's ``device`` fields
+    aside)."""
+    d = rig.to_dict()
+    d["cameras"] = [{k: v for k, v in c.items() if k != "device"} for c in d["cameras"]]
+    text = json.dumps(d, sort_keys=True, default=float)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -60,6 +65,7 @@ class Keys:
         self.alive_all = f"{self.base}/camera/*/alive"
         self.records_all = f"{self.base}/camera/*/record"
         self.floor_all = f"{self.base}/camera/*/floor"
+        self.floors_all = f"{self.base}/camera/*/floors"
         self.fusion_alive = f"{self.base}/fusion/alive"
         self.join = f"{self.base}/fusion/join"
         self.leave = f"{self.base}/fusion/leave"
@@ -76,19 +82,35 @@ class Keys:
     def floor(self, camera: str) -> str:
         return f"{self.base}/camera/{camera}/floor"
 
+    def floors(self, camera: str) -> str:
+        """Liveliness token: this camera's node sends floor blocks (the others wait
+        for them)."""
+        return f"{self.base}/camera/{camera}/floors"
+
     @staticmethod
     def camera_of(key: str) -> str:
-        """The camera name in ``.../camera/<name>/...``."""
-        parts = str(key).split("/")
-        return parts[parts.index("camera") + 1]
+        """The camera name in ``.../camera/<name>/<what>``."""
+        return str(key).split("/")[-2]
 
 
 class WireError(ValueError):
     """A message that is not of this wire version, or not well formed."""
 
 
+def _finite(v):
+    """NaN and infinities as null: the payloads are strict JSON."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite(x) for x in v]
+    return v
+
+
 def dumps(obj: dict) -> bytes:
-    return json.dumps({"wire": WIRE, **obj}, separators=(",", ":")).encode()
+    return json.dumps(_finite({"wire": WIRE, **obj}), separators=(",", ":"),
+                      allow_nan=False).encode()
 
 
 def loads(payload: bytes, what: str) -> dict:
@@ -119,8 +141,9 @@ def encode_record(rec: ViewRecord, frame: int, stamp: float, offset: float,
 def decode_record(payload: bytes, attachment: bytes | None) -> tuple[dict, ViewRecord]:
     head = loads(payload, "record")
     try:
+        float(head["stamp"]), float(head["offset"]), int(head["frame"])
         return head, record_from_wire(head, attachment or None)
-    except (KeyError, TypeError, ValueError, zlib.error) as err:
+    except (KeyError, TypeError, ValueError, AttributeError, zlib.error) as err:
         raise WireError(f"record from camera {head.get('camera')!r}: field {err}") from None
 
 
@@ -138,11 +161,12 @@ def encode_floor(camera: str, frame: int, stamp: float, blocks: np.ndarray
 def decode_floor(payload: bytes, attachment: bytes | None) -> tuple[dict, np.ndarray]:
     head = loads(payload, "floor")
     try:
+        str(head["camera"]), int(head["frame"]), float(head["stamp"])
         h, w = (int(v) for v in head["shape"])
         bits = np.unpackbits(np.frombuffer(attachment or b"", np.uint8), count=h * w)
+        return head, (bits.reshape(h, w) * np.uint8(255))
     except (KeyError, TypeError, ValueError) as err:
         raise WireError(f"floor from camera {head.get('camera')!r}: {err}") from None
-    return head, (bits.reshape(h, w) * np.uint8(255))
 
 
 # --- poses ------------------------------------------------------------------------------
@@ -164,5 +188,12 @@ def encode_pose(pose: Pose, stamp: float, hint: np.ndarray, lost: bool,
 
 
 def decode_positions(rows: list) -> np.ndarray:
-    """``positions`` or ``hint`` of a pose message as a (14, 3) array, NaN for null."""
-    return np.array([[np.nan] * 3 if v is None else v for v in rows], dtype=np.float64)
+    """``positions`` or ``hint`` of a pose message as a (14, 3) array, NaN for null;
+    WireError when it is not that."""
+    try:
+        a = np.array([[np.nan] * 3 if v is None else v for v in rows], dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise WireError(f"pose: positions: {err}") from None
+    if a.shape != (len(JOINTS), 3):
+        raise WireError(f"pose: positions: expected {len(JOINTS)} x 3, got {a.shape}")
+    return a

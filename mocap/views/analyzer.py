@@ -375,7 +375,8 @@ def record_from_wire(head: dict, blob: bytes | None) -> ViewRecord:
     parts the header lists."""
     rec = ViewRecord(camera=head["camera"], role=head["role"], found=bool(head["found"]),
                      area=float(head["area"]), hidden=list(head["hidden"]),
-                     elongation=float(head.get("elongation", float("nan"))),
+                     elongation=float("nan" if head.get("elongation") is None
+                                      else head["elongation"]),
                      timings=dict(head["timings"]),
                      features={k: np.asarray(v, dtype=np.float64)
                                for k, v in head["features"].items()})
