@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import time
 
-import cv2
 import numpy as np
 
 from mocap.errors import InputError
@@ -100,6 +99,8 @@ class _Stages:
         # wait for a group up to half a slot: the rest is the fusion's and the physics'
         self.group = self.fusion.next_group(0.5 / self.rig.fps)
         if self.group is not None and self.pictures:
+            import cv2
+
             self.masks = {c.name: (cv2.cvtColor(r.mask, cv2.COLOR_GRAY2BGR)
                                    if (r := self.group.records.get(c.name)) is not None
                                    and r.mask is not None else None) for c in self.rig}
@@ -213,6 +214,8 @@ def _session(args, rig, body, fusion, say) -> dict:
 
 def _node_lines(picture, nodes: dict) -> None:
     """Each node's state at the top right of the picture, in place."""
+    import cv2
+
     x = picture.shape[1] - 330
     for i, (cam, n) in enumerate(nodes.items()):
         if not n["live"]:

@@ -19,6 +19,7 @@ latency (arrival on the fusion's clock minus the capture stamp on it) and the sk
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections import deque
@@ -92,8 +93,8 @@ class Fusion:
         # the fusion never sees images: its engine needs no backgrounds
         blank = {c.name: np.zeros((c.size[1], c.size[0], 3), np.uint8) for c in rig}
         params = params or EngineParams()
-        self.engine = Engine(rig, body, blank, EngineParams(
-            **{**params.__dict__, "floor_test": False, "processes": 1}))
+        self.engine = Engine(rig, body, blank,
+                             dataclasses.replace(params, floor_test=False, processes=1))
         self.nodes: dict[str, NodeInfo] = {c.name: NodeInfo() for c in rig}
         self.events: list[dict] = []  # joined / stopped / refused, fusion clock
         self.messages: list[str] = []
