@@ -18,6 +18,13 @@ solver:
   # impact speed).
   contact_breaking_threshold: 0.001
   split_impulse: true
+  # Bullet finds a contact only at the end of a step, so a 20 m/s foot is up to 8 cm
+  # into the ball when it does, and an off-centre strike solved that deep leaves along
+  # the overlap's normal, not the first touch's (it lost up to a quarter of its speed,
+  # more the faster the foot). A physics step in which a colliding bone may reach the
+  # ball is split into pybullet steps in which neither moves more than this (m); the
+  # hooks still see one step (physics/avatar.py Avatar.splits).
+  contact_travel: 0.005
 
 ball:                      # FIFA size 5
   radius: 0.11

@@ -69,6 +69,12 @@ class SolverConfig:
     iterations: int
     contact_breaking_threshold: float
     split_impulse: bool
+    contact_travel: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.contact_travel <= 0.05:
+            raise PhysicsConfigError(
+                "field 'solver.contact_travel': expected metres in (0, 0.05]")
 
 
 @dataclass(frozen=True)

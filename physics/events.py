@@ -42,10 +42,18 @@ class Event:
         type: ``"kick"``, ``"goal"`` or ``"out"``.
         t: seconds, the world's clock (the end of the physics step it happened in).
         data: for a kick ``bone`` (name), ``foot_speed`` (m/s, the bone's speed at the
-            contact point), ``ball_velocity`` ((3,) m/s just after the contact) and
-            ``contact`` ((3,) metres); for a goal ``position`` ((3,) metres, the ball's
-            centre as it was wholly over the line) and ``speed`` (m/s); for an out
-            ``line`` (``touchline``, ``goal_line``, ``halfway_line``) and ``position``.
+            contact point), ``ball_velocity`` ((3,) m/s just after the contact),
+            ``contact`` ((3,) metres, world frame, on the bone's surface), ``foot_point``
+            (where on the foot: ``"toe"``, ``"instep"``, ``"side"``, ``"sole"`` or
+            ``"heel"``; for another bone its name) and ``bone_point`` ((3,) metres, the
+            contact in the bone's frame: along it from its proximal joint - for a foot
+            the distance from the ankle towards the toe -, across it towards the body's
+            right - for a foot along its knee's hinge, so the inside of a right foot is
+            negative -, and towards its front - a foot's instep;
+            :meth:`physics.avatar.Avatar.bone_point`); for a goal ``position`` ((3,)
+            metres, the ball's centre as it was wholly over the line) and ``speed``
+            (m/s); for an out ``line`` (``touchline``, ``goal_line``, ``halfway_line``)
+            and ``position``.
     """
 
     type: str
@@ -67,6 +75,7 @@ class _OpenKick:
     foot_speed: float
     contact: np.ndarray
     v_before: np.ndarray
+    point: tuple[str, list[float]]  # Avatar.bone_point of the contact
 
 
 class KickDetector(Hook):
@@ -79,16 +88,19 @@ class KickDetector(Hook):
         av = world.avatar
         touching = [c for c in world.contacts if c.body in av.bone_of and c.normal_force > 0.0]
         cfg = world.config.events
+        n = world.config.time.substeps
         if touching:
             best = max(touching, key=lambda c: c.normal_force)
             i = av.bone_of[best.body]
             if self._open is None:
                 speed = float(np.linalg.norm(av.point_velocity(i, best.position)))
                 self._open = _OpenKick(world.t, i, best.normal_force, speed, best.position,
-                                       world.ball_before.velocity)
+                                       world.ball_before.velocity,
+                                       av.bone_point(i, best.position, (k + best.at) / n))
             elif best.normal_force > self._open.force:
                 o = self._open
                 o.bone, o.force, o.contact = i, best.normal_force, best.position
+                o.point = av.bone_point(i, best.position, (k + best.at) / n)
                 speed = float(np.linalg.norm(av.point_velocity(i, best.position)))
                 o.foot_speed = max(o.foot_speed, speed)
             if world.t - self._open.t < cfg.kick_max_contact_s:
@@ -103,6 +115,8 @@ class KickDetector(Hook):
                     "foot_speed": o.foot_speed,
                     "ball_velocity": v.tolist(),
                     "contact": np.asarray(o.contact).tolist(),
+                    "foot_point": o.point[0],
+                    "bone_point": o.point[1],
                 }))
 
 

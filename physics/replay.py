@@ -13,7 +13,7 @@ than silently replayed as something else.
 from __future__ import annotations
 
 import warnings as _warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -168,6 +168,7 @@ class ReplayResult:
     summary: dict
     warnings: list[str] = field(default_factory=list)
     digits: int = 4
+    physics_s: float | None = None  # wall seconds of the simulation, when a clock was given
 
     def to_json(self) -> dict:
         return {
@@ -182,7 +183,8 @@ class ReplayResult:
 
 def replay(recording: Recording, config: PhysicsConfig | None = None, body: Body | None = None,
            ball: Sequence[float] | None = None, hooks: Iterable[Hook] = (),
-           notes: Iterable[str] = ()) -> ReplayResult:
+           notes: Iterable[str] = (), clock: Callable[[], float] | None = None
+           ) -> ReplayResult:
     """Simulate a whole recording.
 
     Args:
@@ -191,15 +193,20 @@ def replay(recording: Recording, config: PhysicsConfig | None = None, body: Body
         ball: (x, y) metres where the ball rests (default ``ball.rest``).
         hooks: extra hooks (a video writer, say), after the recorder.
         notes: warnings already found (reading the file), put first.
+        clock: seconds, e.g. ``time.perf_counter``: the result's ``physics_s`` is then
+            the wall time from building the world to its last frame (nothing else
+            reads a clock; the simulation is the same with or without one).
     """
     config = config or PhysicsConfig.default()
     frame_dt = config.time.frame_dt
     poses, resampled = resample(recording, frame_dt)
     recorder = TrajectoryRecorder()
+    started = clock() if clock else None
     world = World(config, body, hooks=[recorder, *hooks], ball_rest=ball,
                   start_t=poses[0].t - frame_dt)
     events: list[Event] = []
     try:
+        world.avatar.preplan(np.array([p.positions for p in poses]))
         for p in poses:
             events.extend(world.step_frame(p))
         final = world.ball.position.tolist()
@@ -207,6 +214,7 @@ def replay(recording: Recording, config: PhysicsConfig | None = None, body: Body
         glitches = list(world.avatar.glitches)
     finally:
         world.close()
+    physics_s = clock() - started if clock else None
     events.sort(key=lambda e: e.t)  # stable: same-time events keep their order
     warns = list(notes)
     if resampled:
@@ -229,7 +237,7 @@ def replay(recording: Recording, config: PhysicsConfig | None = None, body: Body
         "resets": resets,
         "shots": [s.to_json(4) for s in shots],
     }
-    return ReplayResult(events, summary, warns)
+    return ReplayResult(events, summary, warns, physics_s=physics_s)
 
 
 def replay_file(path: str | Path, **kwargs) -> ReplayResult:

@@ -50,6 +50,12 @@ _LEVELS = (
     ("l_elbow", "r_elbow", "l_knee", "r_knee"),
     ("l_hand", "r_hand", "l_foot", "r_foot"),
 )
+_CHILD = np.array([J[n] for level in _LEVELS for n in level])
+_PARENT_OF = np.array([J[PARENT[n]] for level in _LEVELS for n in level])
+_LEVEL_ROWS = (slice(0, 5), slice(5, 9), slice(9, 13))  # each level's rows of _CHILD
+_CARRY = np.array([list(_CHILD).index(p) if p in _CHILD else len(_CHILD) for p in _PARENT_OF])
+"""For each row of _CHILD, the row of its parent's own offset, whose turn carries it
+(len(_CHILD): a row of no turn, for the root's children)."""
 
 
 @dataclass(frozen=True)
@@ -144,23 +150,52 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return v / n, n[..., 0]
 
 
+def knee_hinges(hip: np.ndarray, knee: np.ndarray, toe: np.ndarray, right: np.ndarray
+                ) -> np.ndarray:
+    """The knee's flexion axis of each leg: (..., 3) hip, knee, toe, right -> (..., 3).
+
+    A leg bends in one plane (hip, knee, ankle and toe lie in it), so the hinge is
+    the normal of the hip-knee-toe plane, turned to agree with the body's ``right``
+    (the hips' axis): a leg turned out for a side-foot kick bends in its own plane,
+    not in the body's. Where the three points are nearly in line (a straight leg
+    with the foot pointed, under 3 degrees) the plane is undefined and the hinge is
+    ``right``, blended in up to 9 degrees. Unit vectors; zero where ``right`` is
+    unknown (NaN), for :func:`ankles` to fall back on.
+    """
+    r = np.nan_to_num(np.broadcast_to(right, knee.shape))
+    thigh = _unit(knee - hip)[0]
+    line = _unit(toe - knee)[0]
+    c = np.nan_to_num(cross(thigh, line))  # |c| = sine of the knee-toe line's angle off the thigh
+    sine = np.linalg.norm(c, axis=-1, keepdims=True)
+    sign = np.where(np.sum(c * r, axis=-1, keepdims=True) < 0.0, -1.0, 1.0)
+    w = np.clip((sine - 0.05) / 0.1, 0.0, 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        plane = np.where(sine > 1e-12, sign * c / sine, 0.0)
+    h = w * plane + (1.0 - w) * r
+    n = np.linalg.norm(h, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where((n > 1e-9) & (np.linalg.norm(r, axis=-1, keepdims=True) > 0.5),
+                        h / n, 0.0)
+
+
 def ankles(knee: np.ndarray, toe: np.ndarray, right: np.ndarray, hip: np.ndarray,
            lower_leg: float, foot: float) -> np.ndarray:
     """Place the ankle joint centre from the knee, the toe tip and the body's right.
 
     Args:
         knee, toe: (..., 3) metres, world frame.
-        right: (..., 3) unit, the person's left-to-right axis - the knee's hinge axis
-            (NaN if unknown). hip: (..., 3) the leg's hip (NaN if unknown).
+        right: (..., 3) unit, the person's left-to-right axis (NaN if unknown).
+            hip: (..., 3) the leg's hip (NaN if unknown).
         lower_leg: knee to ankle, metres. foot: ankle to toe tip, metres.
 
     Returns:
         (..., 3) the ankle: at ``lower_leg`` from the knee and ``foot`` from the toe
         where the two can meet (else on the knee-toe line, split in proportion), in the
-        plane the knee bends in, behind the knee-toe line: the foot bends forward off
-        the shin, so the ankle is on the shin's back side whether the leg stands,
-        trails or is wound up (``-right x line``). Without a known right: towards the
-        hip (right for a bent knee), else world up.
+        plane the knee bends in (:func:`knee_hinges`), behind the knee-toe line: the
+        foot bends forward off the shin, so the ankle is on the shin's back side
+        whether the leg stands, trails, is wound up or is turned out (``-hinge x
+        line``). Without a known right: towards the hip (right for a bent knee), else
+        world up.
     """
     u, d = _unit(toe - knee)
     d = np.maximum(d, 1e-9)
@@ -173,11 +208,13 @@ def ankles(knee: np.ndarray, toe: np.ndarray, right: np.ndarray, hip: np.ndarray
         v = np.nan_to_num(np.broadcast_to(v, u.shape))
         return v - np.sum(v * u, axis=-1, keepdims=True) * u
 
-    n = -cross(np.broadcast_to(np.nan_to_num(right), u.shape), u)
-    for fallback in (perp(hip - knee), perp(np.array([0.0, 0.0, 1.0])),
-                     cross(u, np.broadcast_to(np.array([1.0, 0.0, 0.0]), u.shape))):
+    n = -cross(knee_hinges(hip, knee, toe, right), u)
+    fallbacks = (lambda: perp(hip - knee), lambda: perp(np.array([0.0, 0.0, 1.0])),
+                 lambda: cross(u, np.broadcast_to(np.array([1.0, 0.0, 0.0]), u.shape)))
+    for fallback in fallbacks:
         weak = np.linalg.norm(n, axis=-1) < 0.05
-        n = np.where(weak[..., None], fallback, n)
+        if np.any(weak):  # (made only when needed: this runs for every sub-step pose)
+            n = np.where(weak[..., None], fallback(), n)
     n_unit = _unit(n)[0]
     return knee + x[..., None] * u + h[..., None] * n_unit
 
@@ -192,6 +229,11 @@ def right_axis(points: np.ndarray) -> np.ndarray:
     return out
 
 
+_KNEES = [J["l_knee"], J["r_knee"]]
+_FEET = [J["l_foot"], J["r_foot"]]
+_HIPS = [J["l_hip"], J["r_hip"]]
+
+
 def extend(points: np.ndarray, body: Body, ankle_from_heel: float) -> np.ndarray:
     """(..., 14, 3) landmarks -> (..., 18, 3) with :data:`EXTRA` points appended."""
     pts = np.asarray(points, dtype=np.float64)
@@ -199,12 +241,10 @@ def extend(points: np.ndarray, body: Body, ankle_from_heel: float) -> np.ndarray
     mid_sh = 0.5 * (pts[..., J["l_shoulder"], :] + pts[..., J["r_shoulder"], :])
     foot = ankle_to_toe(body, ankle_from_heel)
     right = right_axis(pts)
-    la, ra = (
-        ankles(pts[..., J[f"{s}_knee"], :], pts[..., J[f"{s}_foot"], :], right,
-               pts[..., J[f"{s}_hip"], :], body.lower_leg, foot)
-        for s in "lr"
-    )
-    return np.concatenate([pts, np.stack([mid_hip, mid_sh, la, ra], axis=-2)], axis=-2)
+    # both legs in one call: rows (left, right)
+    both = ankles(pts[..., _KNEES, :], pts[..., _FEET, :], right[..., None, :],
+                  pts[..., _HIPS, :], body.lower_leg, foot)
+    return np.concatenate([pts, mid_hip[..., None, :], mid_sh[..., None, :], both], axis=-2)
 
 
 def capsules(ext: np.ndarray, radii: np.ndarray, half: np.ndarray, lengths: np.ndarray
@@ -230,7 +270,7 @@ def capsules(ext: np.ndarray, radii: np.ndarray, half: np.ndarray, lengths: np.n
 
 
 def _slerp(v0: np.ndarray, v1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Rotate-and-stretch from v0 to v1: (N, 3), (N, 3), (S,) -> (S, N, 3).
+    """Rotate-and-stretch from v0 to v1: (..., N, 3), (..., N, 3), (S,) -> (..., S, N, 3).
 
     Falls back to a straight lerp where the two nearly coincide or nearly oppose
     (the rotation axis is then undefined).
@@ -238,44 +278,74 @@ def _slerp(v0: np.ndarray, v1: np.ndarray, s: np.ndarray) -> np.ndarray:
     u0, l0 = _unit(v0)
     u1, l1 = _unit(v1)
     cos = np.clip(np.sum(u0 * u1, axis=-1), -1.0, 1.0)
-    theta = np.arccos(cos)  # (N,)
+    theta = np.arccos(cos)[..., None, :]  # (..., 1, N)
     ok = (theta > 1e-6) & (theta < np.pi - 0.05)
     st = np.where(ok, np.sin(theta), 1.0)
-    ss = s[:, None]
-    w0 = np.where(ok, np.sin((1.0 - ss) * theta) / st, 1.0 - ss)
+    ss = s[:, None]  # (S, 1)
+    w0 = np.where(ok, np.sin((1.0 - ss) * theta) / st, 1.0 - ss)  # (..., S, N)
     w1 = np.where(ok, np.sin(ss * theta) / st, ss)
+    u0, u1, v0, v1 = (x[..., None, :, :] for x in (u0, u1, v0, v1))
     direction = w0[..., None] * u0 + w1[..., None] * u1
-    length = (1.0 - ss) * l0 + ss * l1
+    length = (1.0 - ss) * l0[..., None, :] + ss * l1[..., None, :]
     slerped = direction * length[..., None]
     lerped = (1.0 - ss[..., None]) * v0 + ss[..., None] * v1
-    return np.where(ok[None, :, None], slerped, lerped)
+    return np.where(ok[..., None], slerped, lerped)
+
+
+def _shortest_rotation(v0: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(..., N, 3) pairs -> unit axis (..., N, 3) and angle (..., N) radians of the
+    shortest rotation from v0's direction to v1's; angle 0 where it is undefined (the
+    two nearly coincide, nearly oppose, or one is unknown), as in :func:`_slerp`."""
+    u0, u1 = _unit(v0)[0], _unit(v1)[0]
+    theta = np.arccos(np.clip(np.sum(u0 * u1, axis=-1), -1.0, 1.0))
+    k, n = _unit(cross(u0, u1))
+    ok = (theta > 1e-6) & (theta < np.pi - 0.05) & (n > 1e-12)
+    return np.where(ok[..., None], k, 0.0), np.where(ok, theta, 0.0)
+
+
+def _rotate(v: np.ndarray, k: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: (..., 3) vectors turned about unit axes k (..., 3) by angle (...)."""
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    return v * c + cross(k, v) * s + k * (np.sum(k * v, axis=-1, keepdims=True) * (1.0 - c))
 
 
 def interpolate(p0: np.ndarray, p1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Hierarchically interpolate two poses.
+    """Hierarchically interpolate two poses (or many pairs at once).
 
     Args:
-        p0, p1: (14, 3) landmarks at the previous and this frame (NaN = unknown).
+        p0, p1: (..., 14, 3) landmarks at the previous and this frame (NaN = unknown).
         s: (S,) fractions of the way from p0 (0) to p1 (1).
 
     Returns:
-        (S, 14, 3): each landmark rotated about its parent (see the module note), or
-        lerped where a parent is unknown at either end; NaN where the landmark itself
+        (..., S, 14, 3): each landmark rotated about its parent (see the module note),
+        or lerped where a parent is unknown at either end; NaN where the landmark itself
         is unknown at either end.
     """
-    p0 = np.asarray(p0, dtype=np.float64)
-    p1 = np.asarray(p1, dtype=np.float64)
+    p0 = np.asarray(p0, dtype=np.float64)[..., None, :, :]  # (..., 1, 14, 3)
+    p1 = np.asarray(p1, dtype=np.float64)[..., None, :, :]
     s = np.asarray(s, dtype=np.float64)
     ss = s[:, None, None]
     out = (1.0 - ss) * p0 + ss * p1  # the lerp, NaN-propagating
-    known = np.all(np.isfinite(p0), axis=1) & np.all(np.isfinite(p1), axis=1)
-    for level in _LEVELS:
-        idx = np.array([J[n] for n in level])
-        par = np.array([J[PARENT[n]] for n in level])
-        ok = known[idx] & known[par]
-        if not np.any(ok):
-            continue
-        off = _slerp(p0[idx] - p0[par], p1[idx] - p1[par], s)  # (S, n, 3)
-        hier = out[:, par, :] + off
-        out[:, idx, :] = np.where(ok[None, :, None], hier, out[:, idx, :])
+    known = np.all(np.isfinite(p0), axis=-1) & np.all(np.isfinite(p1), axis=-1)  # (..., 1, 14)
+    ok = known[..., _CHILD] & known[..., _PARENT_OF]
+    if not np.any(ok):
+        return out
+    # Every offset from its parent at once (they do not depend on each other), then
+    # the positions level by level, each on its parent's interpolated position.
+    v0 = p0[..., 0, _CHILD, :] - p0[..., 0, _PARENT_OF, :]  # (..., 13, 3)
+    v1 = p1[..., 0, _CHILD, :] - p1[..., 0, _PARENT_OF, :]
+    # A child turns with its parent, then by its own residual turn: the parent's own
+    # rotation (the shortest one taking its offset from v0 to v1) carries the child's
+    # offset, so a rigid limb swinging about its root keeps every point on its arc
+    # even when the child is off the plane of the swing (a foot turned out).
+    axis, angle = _shortest_rotation(v0, v1)
+    axis = np.concatenate([axis, np.zeros_like(axis[..., :1, :])], axis=-2)  # + the root row
+    angle = np.concatenate([angle, np.zeros_like(angle[..., :1])], axis=-1)
+    k, a = axis[..., _CARRY, :], angle[..., _CARRY]  # each row's parent's turn
+    off = _slerp(v0, _rotate(v1, k, -a), s)  # (..., S, 13, 3) the residual
+    off = _rotate(off, k[..., None, :, :], s[:, None] * a[..., None, :])
+    for rows in _LEVEL_ROWS:
+        idx, par = _CHILD[rows], _PARENT_OF[rows]
+        hier = out[..., par, :] + off[..., rows, :]
+        out[..., idx, :] = np.where(ok[..., rows, None], hier, out[..., idx, :])
     return out

@@ -13,8 +13,11 @@ Use (the 15 fps loop, ``kickcap replay``)::
 frame's physics steps (the first frame holds its pose), so the avatar reaches ``pose``
 at the frame's end and ``world.t`` is then the time that pose belongs to when the world
 was started at ``start_t = t_first_pose - frame_dt``. The hook order is in
-:mod:`physics.hooks`. Nothing reads the wall clock or a global random generator: the
-same poses give the same trajectory, bit for bit, on the same machine.
+:mod:`physics.hooks`. A physics step in which a bone may meet the ball is run as several
+shorter pybullet steps (``solver.contact_travel``, :meth:`Avatar.splits
+<physics.avatar.Avatar.splits>`), so a fast foot's contact is solved at its first touch;
+the hooks still see one step. Nothing reads the wall clock or a global random
+generator: the same poses give the same trajectory, bit for bit, on the same machine.
 """
 
 from __future__ import annotations
@@ -43,13 +46,16 @@ class Contact:
     Attributes:
         body: the other body's pybullet id. normal_force: newtons (0 for a contact
         the solver did not need). position: (3,) metres, on the other body.
-        normal: (3,) unit, from the other body towards the ball.
+        normal: (3,) unit, from the other body towards the ball. at: when, as the
+        fraction of the physics step (1: its end; less in a step split near the ball,
+        :meth:`physics.avatar.Avatar.splits`).
     """
 
     body: int
     normal_force: float
     position: np.ndarray
     normal: np.ndarray
+    at: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,11 @@ class WorldState:
     halfway_y: float
     ball_in_play: bool
     resets: int
+
+
+def _overrides(hook, name: str) -> bool:
+    """The hook does something in ``name`` (it is not :class:`Hook`'s no-op)."""
+    return getattr(type(hook), name, None) is not getattr(Hook, name)
 
 
 class World:
@@ -116,6 +127,7 @@ class World:
         self.hooks: list[Hook] = [KickDetector(), OutcomeDetector(), ResetRules(), *hooks]
         self.start_t = float(start_t)
         self.steps = 0
+        self.split_steps = 0  # physics steps split near the ball (Avatar.splits)
         self.t = self.start_t
         self.ball_in_play = True
         self.resets = 0
@@ -139,26 +151,43 @@ class World:
         """
         positions = np.full((len(JOINTS), 3), np.nan) if pose is None else pose.positions
         self._events = events = []
-        self.avatar.begin_frame(positions, self.ball.position)
+        self.avatar.begin_frame(positions, self.ball.position, self.ball.speed)
         for h in self.hooks:
             h.before_step(self, pose)
-        cl, dt = self.client, self.config.time.dt
+        # Only the hooks that override a per-step method are called for it (the calls
+        # run 16 times a frame); the order among them is the hooks' order.
+        before = [h.before_substep for h in self.hooks if _overrides(h, "before_substep")]
+        after = [h.after_substep for h in self.hooks if _overrides(h, "after_substep")]
+        cl, dt, ball_id = self.client, self.config.time.dt, self.ball_id
+        step, contact_points = pb.stepSimulation, pb.getContactPoints
         for k in range(self.config.time.substeps):
-            self.avatar.drive(k)
+            split = self.avatar.splits(k, self.ball.position, self.ball.speed)
+            self.avatar.drive(k, split)
             self._apply_air()
-            for h in self.hooks:
-                h.before_substep(self, k)
+            for f in before:
+                f(self, k)
             self.ball_before = self.ball
-            pb.stepSimulation(physicsClientId=cl)
+            if split == 1:
+                step(cl)
+                self.contacts = [Contact(p[2], p[9], np.array(p[6]), np.array(p[7]))
+                                 for p in contact_points(ball_id, physicsClientId=cl)]
+            else:  # a bone may meet the ball: finer pybullet steps (Avatar.splits)
+                pb.setPhysicsEngineParameter(fixedTimeStep=dt / split, physicsClientId=cl)
+                self.contacts = []
+                for j in range(split):
+                    if j:
+                        self.avatar.drive(k, split)
+                    step(cl)
+                    self.contacts += [
+                        Contact(p[2], p[9], np.array(p[6]), np.array(p[7]), (j + 1) / split)
+                        for p in contact_points(ball_id, physicsClientId=cl)]
+                pb.setPhysicsEngineParameter(fixedTimeStep=dt, physicsClientId=cl)
+                self.split_steps += 1
             self.steps += 1
             self.t = self.start_t + self.steps * dt
-            self.ball = read_ball(cl, self.ball_id)
-            self.contacts = [
-                Contact(p[2], p[9], np.array(p[6]), np.array(p[7]))
-                for p in pb.getContactPoints(bodyA=self.ball_id, physicsClientId=cl)
-            ]
-            for h in self.hooks:
-                h.after_substep(self, k)
+            self.ball = read_ball(cl, ball_id)
+            for f in after:
+                f(self, k)
         for h in self.hooks:
             h.after_step(self, events)
         return events

@@ -104,3 +104,14 @@ def test_video_is_written_frame_by_frame(tmp_path, capsys):
     while cap.read()[0]:
         n += 1
     assert n == 60
+
+
+def test_timing_is_opt_in_and_kept_apart(capsys):
+    assert main(["replay", KICK, "--json", "--timing"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    t = doc.pop("timing")
+    assert set(doc) == {"events", "summary", "warnings"}
+    assert t["physics_s"] > 0 and t["duration_s"] == 4.0
+    assert t["realtime_factor"] == pytest.approx(4.0 / t["physics_s"], rel=0.01)
+    kick = doc["events"][0]
+    assert kick["foot_point"] == "instep" and len(kick["bone_point"]) == 3

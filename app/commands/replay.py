@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 
 from mocap.errors import InputError
 
@@ -44,6 +45,8 @@ def register(sub) -> None:
                    "warnings")
     p.add_argument("--video", metavar="OUT.mp4", help="also render the replay to a video")
     p.add_argument("--video-size", default="640x360", metavar="WxH")
+    p.add_argument("--timing", action="store_true", help="also report the physics' wall time "
+                   "and real-time factor (a 'timing' key in --json; not deterministic)")
     p.add_argument("--config", default=None, help="physics config (default configs/physics.yaml)")
     p.add_argument("--body", default=None, help="body dimensions (default configs/body.yaml)")
     p.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
@@ -65,18 +68,36 @@ def run(args) -> int:
 
         video = VideoHook(args.video, _size(args.video_size), fps=config.time.frame_fps)
         hooks.append(video)
+    clock = time.perf_counter if args.timing else None
     try:
-        result = replay_file(args.poses, config=config, body=body, ball=ball, hooks=hooks)
+        result = replay_file(args.poses, config=config, body=body, ball=ball, hooks=hooks,
+                             clock=clock)
     finally:
         if video is not None:
             video.close()
+    timing = _timing(result) if args.timing else None
     if args.json:
-        print(json.dumps(result.to_json(), indent=2))
+        doc = result.to_json()
+        if timing is not None:
+            doc["timing"] = timing
+        print(json.dumps(doc, indent=2))
     else:
         _print_human(args.poses, result)
         if video is not None:
             print(f"video: {args.video} ({video.frames} frames)")
+        if timing is not None:
+            print(f"  physics: {timing['physics_s']:.3f} s wall for {timing['duration_s']:.2f} s "
+                  f"of recording ({timing['realtime_factor']:.0f}x real time)")
     return 0
+
+
+def _timing(result) -> dict:
+    """The replay's wall time (``--timing``): physics alone (world built, every frame
+    stepped; reading the file and printing excluded) and the real-time factor."""
+    duration = float(result.summary["duration"])
+    wall = float(result.physics_s)
+    return {"physics_s": round(wall, 4), "duration_s": round(duration, 4),
+            "realtime_factor": round(duration / wall, 1) if wall > 0 else None}
 
 
 def _print_human(path, result) -> None:
