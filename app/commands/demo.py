@@ -1,10 +1,14 @@
 """``kickcap demo``: the main job on the built-in virtual studio (what ``make demo`` runs).
 
-The studio's actor performs a program of motion-capture clips that includes kicks, in
-front of the six virtual cameras; the engine sees only the camera images (and the rig);
-the avatar built from its poses kicks the ball in the physics world, on the 15 fps
-clock. The studio's footage is rendered ahead (once, cached; ``--studio-live`` renders
-it in its own process as the loop runs) and played as live cameras. Writes
+The studio's actor takes shots at goal in front of the six virtual cameras: instep
+drives with either foot at several powers (``app/studio/soccer.py``), each with a
+run-up to a ball laid where its foot will pass (``app/live/shots.py``); the engine sees
+only the camera images (and the rig); the avatar built from its poses kicks the ball
+in the physics world, on the 15 fps clock, and the HUD keeps the score. The studio's
+footage is rendered ahead (once, cached; ``--studio-live`` renders it in its own
+process as the loop runs) and played as live cameras; the engine runs a slot ahead
+(``--no-ahead``: one frame set at a time) and the picture and video are made in a
+process of their own (``--picture-here``: in the loop's). Writes
 ``out/demo.mp4``, ``out/demo.png``, ``out/demo.json`` and ``out/demo_poses.jsonl``,
 and prints a summary including the engine's error against the studio's truth (which
 only the scoring sees).
@@ -12,6 +16,7 @@ only the scoring sees).
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -19,8 +24,8 @@ import numpy as np
 
 from mocap.errors import InputError
 
-DEFAULT_PROGRAM = "kick,punch,kick,walk:3,kick"
-DEFAULT_SECONDS = 16.0
+DEFAULT_PROGRAM = "drive@0.8,drive_l@0.7,drive@1,drive_l@0.5,drive@0.6"
+DEFAULT_SECONDS = 19.0
 
 
 def register(sub) -> None:
@@ -43,6 +48,13 @@ def register(sub) -> None:
                    help="render the studio in its own process while the loop runs (one "
                         "core to the studio) instead of ahead, cached, as live cameras")
     p.add_argument("--size", default="640x360", help="scene picture size (default 640x360)")
+    p.add_argument("--ahead", action=argparse.BooleanOptionalAction, default=True,
+                   help="segment each slot's views in the analysis process while this one "
+                        "fuses the slot before (as kickcap track does): more frames a "
+                        "second, each pose one slot later (default on)")
+    p.add_argument("--picture-here", action="store_true",
+                   help="draw the picture and write the video in the loop's own process "
+                        "(default: in a process of their own, one frame behind)")
     p.set_defaults(func=run)
 
 
@@ -71,11 +83,25 @@ def score(poses, truths) -> dict:
     return out
 
 
+def strikes(program: str, body, seconds: float) -> list:
+    """The program's soccer strikes within ``seconds``, as :class:`app.live.shots.Strike`."""
+    from app.live.shots import Strike
+    from app.studio.program import Program
+    from app.studio.scene import Scene
+    from app.studio.skeleton import Skeleton
+
+    prog = Program(program, Skeleton.from_body(body), Scene.load().motion)
+    return [Strike(t, (float(c.ball[0]), float(c.ball[1])), c.name)
+            for t, c in prog.strikes(seconds)]
+
+
 def run(args) -> int:
     import cv2
 
     from app.live.loop import Loop, ManualClock, RealClock
+    from app.live.picture import PictureProcess
     from app.live.session import Session, VideoSink
+    from app.live.shots import ShotStager, shots
     from app.render.scene import SceneRenderer
     from mocap.engine import Engine, EngineParams
     from mocap.model import Body, PoseWriter, Rig
@@ -87,6 +113,7 @@ def run(args) -> int:
     w, h = (int(v) for v in args.size.lower().split("x"))
     rig = Rig.load(args.rig)
     body = Body.default()
+    n_frames = int(round(args.seconds * rig.fps))
     if args.studio_live:
         # the studio renders the next frame in its own process while this one runs the
         # engine, the physics and the picture: a core each
@@ -109,21 +136,25 @@ def run(args) -> int:
     if config.time.frame_fps != rig.fps:
         raise InputError(f"{args.rig}: fps {rig.fps} differs from configs/physics.yaml's "
                          f"{config.time.frame_fps:g}")
-    world = World(config, body)
-    renderer = SceneRenderer(size=(w, h))
-    n_frames = int(round(args.seconds * rig.fps))
+    stager = ShotStager(strikes(args.program, body, n_frames / rig.fps))
+    world = World(config, body, hooks=[stager])
+    # the picture and the video are made in their own process, one frame behind the
+    # loop (a window needs them here)
+    picture = None if args.window or args.picture_here else PictureProcess(
+        (w, h), video=out / "demo.mp4", fps=rig.fps)
+    renderer = SceneRenderer(size=(w, h)) if picture is None else None
     window = None
     poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo")
 
-    video = VideoSink(out / "demo.mp4", rig.fps)
+    video = VideoSink(out / "demo.mp4", rig.fps) if picture is None else None
 
-    def sink(picture, pose):
+    def sink(pic, pose):
         poses_out.write(pose)
-        if picture is None:
+        if pic is None:
             return
-        video.write(picture)
+        video.write(pic)
         if window is not None:
-            window.show(picture)
+            window.show(pic)
 
     if args.window:
         from app.render.window import Window
@@ -134,17 +165,21 @@ def run(args) -> int:
     def loop_factory(fps, **stages):
         return Loop(fps, clock, realtime=not args.offline, **stages)
 
-    renderer.render(world.state())  # warm up: the first picture compiles the shaders
+    if renderer is not None:
+        renderer.render(world.state())  # warm up: the first picture compiles the shaders
     session = Session(loop_factory, studio, engine, world, renderer,
-                      truth=lambda: studio.truth, sinks=[sink], fps=rig.fps)
+                      truth=lambda: studio.truth, sinks=[sink], fps=rig.fps, picture=picture,
+                      ahead=args.ahead and processes == 2)
     try:
         stats = session.run(frames=n_frames,
                             until=(lambda: window.closed) if window is not None else None)
     finally:
+        session.close_picture()
         studio.close()
         engine.close()
         poses_out.close()
-        video.close()
+        if video is not None:
+            video.close()
         if window is not None:
             window.close()
         world.close()
@@ -159,6 +194,8 @@ def run(args) -> int:
         "program": args.program,
         "kicks": log.kicks,
         "goals": sum(e["type"] == "goal" for e in log.events),
+        "shots": shots(log.events),
+        "balls_laid": len(stager.laid),
         "events": log.events,
         "ball_speeds": [round(float(np.linalg.norm(k["ball_velocity"])), 2) for k in log.kicks],
         "lost_frames": log.lost,
@@ -177,9 +214,12 @@ def _print(s: dict) -> None:
           f"(frame {s['frame_ms_mean']:.1f} ms mean, {s['frame_ms_p95']:.1f} ms p95, "
           f"budget {s['budget_ms']} ms)")
     print("  stages (ms, mean): " + ", ".join(f"{k} {v:.1f}" for k, v in s["stages_ms"].items()))
-    print(f"  kicks: {len(s['kicks'])}" + (
-        "  ball speeds " + ", ".join(f"{v:.1f}" for v in s["ball_speeds"]) + " m/s"
-        if s["kicks"] else "") + f"   goals: {s['goals']}")
+    print(f"  kicks: {len(s['kicks'])}   goals: {s['goals']}   (balls laid: {s['balls_laid']})")
+    for k in s["shots"]:
+        where = f" ({k['foot_point']})" if "foot_point" in k else ""
+        print(f"    {k['t']:6.2f} s  {k['bone']}{where}: foot {k['foot_speed']:.1f} m/s -> "
+              f"ball {k['ball_speed']:.1f} m/s (x{k['ratio']})"
+              + ("  GOAL" if k["goal"] else ""))
     print("  engine error vs studio truth (median / p95 mm, share estimated):")
     for g, e in s["engine_error"].items():
         if e["median_mm"] is None:

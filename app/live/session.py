@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from app.live.loop import Loop
+from app.live.loop import FrameState, Loop
+from app.live.picture import GOAL_BANNER_S, compose
 from app.render.overlay import draw_view
 from mocap.engine import Engine
 from mocap.model import Pose
@@ -76,16 +77,6 @@ def camera_strip(frames: dict, records: dict, width: int, columns: int = 3,
     return grid
 
 
-def hud(img: np.ndarray, lines: list[str]) -> None:
-    """Text lines at the top left, on a darkened band, in place."""
-    font, scale = cv2.FONT_HERSHEY_SIMPLEX, 0.55
-    width = max(cv2.getTextSize(t, font, scale, 1)[0][0] for t in lines) + 16
-    band = img[: 10 + 22 * len(lines), :width]
-    band[:] = (band * 0.4).astype(np.uint8)
-    for i, t in enumerate(lines):
-        cv2.putText(img, t, (8, 24 + 22 * i), font, scale, (255, 255, 255), 1, cv2.LINE_AA)
-
-
 class Session:
     """Wires a frame source, the engine, the physics world and the scene renderer onto a
     :class:`~app.live.loop.Loop`.
@@ -105,18 +96,32 @@ class Session:
             memory does not grow.
         status: ``() -> {camera: word}`` for the tiles of cameras without a frame, where
             there is no monitor to say (the cluster's fusion: "no node").
+        picture: a :class:`~app.live.picture.PictureProcess` drawing the pictures in
+            its own process, one frame behind (then ``renderer`` is unused and the
+            sinks get no picture: the process writes the video).
+        ahead: run the engine as :meth:`Engine.track` does, its analysis process
+            segmenting slot k's views while this one fuses slot k-1's: more frames a
+            second, the same poses, one slot later (the pose of slot k-1 goes through
+            the physics and the picture in slot k; the last one after the loop ends).
     """
 
     def __init__(self, loop_factory: Callable[..., Loop], source, engine: Engine, world,
                  renderer=None, truth=None, sinks=(), fps: int = 15, monitor=None,
-                 keep_poses: bool = True, status=None) -> None:
+                 keep_poses: bool = True, status=None, picture=None,
+                 ahead: bool = False) -> None:
         self.source, self.engine, self.world = source, engine, world
+        self.picture = picture
+        self._ahead = _Ahead(engine) if ahead else None
+        self._last_index = -1
+        self._last_pose: Pose | None = None
         self.status = status
         self.renderer, self.truth, self.sinks = renderer, truth, list(sinks)
         self.monitor, self.keep_poses = monitor, keep_poses
         self.log = SessionLog()
         self._last_kick_speed = None
         self._best_kick_speed = -1.0
+        self._goals = 0
+        self._goal_t: float | None = None
         self.loop = loop_factory(fps, capture=self._capture, engine=self._engine,
                                  physics=self._physics, render=self._render,
                                  outputs=self._outputs)
@@ -133,8 +138,18 @@ class Session:
         return frames
 
     def _engine(self, state) -> None:
-        pose = self.engine.process(state.frames, t=state.t)
+        if self._ahead is not None:
+            got = self._ahead.step(state)
+            if got is None:  # the first slot: its pose comes in the next one
+                return
+            state.index, state.t, state.frames, pose = got
+        else:
+            pose = self.engine.process(state.frames, t=state.t)
+        self._engine_done(state, pose)
+
+    def _engine_done(self, state, pose: Pose) -> None:
         pose.frame = state.index
+        pose.t = state.t
         state.pose = pose
         if self.keep_poses:
             self.log.poses.append(pose)
@@ -144,7 +159,16 @@ class Session:
             self.monitor.person(not lost and bool(pose.known.any()), state.t)
 
     def _physics(self, state) -> None:
-        events = self.world.step_frame(state.pose)
+        if state.pose is None and self._ahead is not None:
+            return
+        # Slots the loop dropped still pass in the world (a ball in flight does not stop
+        # for them): the avatar moves through them from the last pose to this one.
+        events = []
+        gap = state.index - self._last_index if self._last_index >= 0 else 1
+        for j in range(1, gap):
+            events += self.world.step_frame(_between(self._last_pose, state.pose, j / gap))
+        events += self.world.step_frame(state.pose)
+        self._last_index, self._last_pose = state.index, state.pose
         state.events = events
         for e in events:
             js = e.to_json()
@@ -153,41 +177,72 @@ class Session:
                 self.log.kicks.append(js)
                 speed = float(np.linalg.norm(e.data["ball_velocity"]))
                 self._last_kick_speed = speed
+            elif e.type == "goal":
+                self._goals += 1
+                self._goal_t = state.t
 
     def _render(self, state) -> None:
-        if self.renderer is None:
+        if self.renderer is None and self.picture is None:
             return
-        pic = self.renderer.render(self.world.state())
+        if state.pose is None and self._ahead is not None:
+            return
+        world = self.world.state()
         status = ({n: self.monitor.status(n) for n in state.frames}
                   if self.monitor is not None else
                   self.status() if self.status is not None else None)
-        strip = camera_strip(state.frames, self.engine.diagnostics.records, pic.shape[1],
+        width = self.picture.size[0] if self.picture is not None else self.renderer.size[0]
+        strip = camera_strip(state.frames, self.engine.diagnostics.records, width,
                              status=status)
         stats = self.loop.stats
         fps = stats.frames / max(state.t, 1e-9) if state.t > 0 else float("nan")
         stage = "  ".join(f"{k} {np.mean(v[-15:]):.0f}" for k, v in stats.stage_ms.items() if v)
-        ball = self.world.state().ball
+        ball = world.ball
         lines = [
             f"t {state.t:5.1f} s   fps {fps:4.1f} / {self.loop.fps}   dropped {stats.dropped}",
             f"ms: {stage}",
-            f"kicks {len(self.log.kicks)}   last kick ball speed "
+            f"goals {self._goals} / shots {len(self.log.kicks)}   last shot "
             + (f"{self._last_kick_speed:.1f} m/s" if self._last_kick_speed else "-")
             + f"   ball {np.linalg.norm(ball.velocity):.1f} m/s",
         ]
-        hud(pic, lines + self.log.messages[-3:])
-        state.picture = np.vstack([pic, strip])
-        self.log.last_picture = state.picture
+        goal = (f"GOAL!  {self._goals} / {len(self.log.kicks)}"
+                if self._goal_t is not None and state.t - self._goal_t < GOAL_BANNER_S else None)
         speed = float(np.linalg.norm(ball.velocity))
-        if self.log.kicks and speed > self._best_kick_speed and speed > 1.0:
+        best = self.log.kicks and speed > self._best_kick_speed and speed > 1.0
+        if best:
             self._best_kick_speed = speed
+        if self.picture is not None:
+            self.picture.submit(world, strip, lines + self.log.messages[-3:], goal,
+                                speed if best else None)
+            return
+        state.picture = compose(self.renderer, world, strip, lines + self.log.messages[-3:],
+                                goal)
+        self.log.last_picture = state.picture
+        if best:
             self.log.best_picture = state.picture
 
+    def close_picture(self) -> None:
+        """Wait for the picture process' last picture; keep its last and best ones."""
+        if self.picture is not None:
+            _, last, best = self.picture.close()
+            self.log.last_picture, self.log.best_picture = last, best
+
     def _outputs(self, state) -> None:
+        if state.pose is None and self._ahead is not None:
+            return
         for sink in self.sinks:
             sink(state.picture, state.pose)
 
     def run(self, frames: int | None = None, until=None):
-        return self.loop.run(frames=frames, until=until)
+        stats = self.loop.run(frames=frames, until=until)
+        if self._ahead is not None:  # the last slot's pose, after the clock has stopped
+            last = self._ahead.finish()
+            if last is not None:
+                index, t, frames_, pose = last
+                state = FrameState(index=index, t=t, frames=frames_)
+                self._engine_done(state, pose)
+                for stage in (self._physics, self._render, self._outputs):
+                    stage(state)
+        return stats
 
 
 
@@ -230,3 +285,53 @@ class VideoSink:
         self._thread.join()
         if self._writer is not None:
             self._writer.release()
+
+
+class _Ahead:
+    """:meth:`Engine.track` fed one slot at a time: ``step(state)`` hands it the slot's
+    frames and returns the previous slot's (index, t, frames, pose), None at first."""
+
+    def __init__(self, engine: Engine) -> None:
+        from collections import deque
+
+        self._sets: deque = deque()
+        self._slots: deque = deque()
+        engine.start_sequence()  # before the clock starts
+        self._track = engine.track(self._frames())
+        self._started = False
+
+    def _frames(self):
+        while self._sets:  # empty only once finish() asks for the last pose
+            yield self._sets.popleft()
+
+    def step(self, state):
+        self._sets.append(state.frames)
+        self._slots.append((state.index, state.t, state.frames))
+        if not self._started:
+            self._started = True
+            return None
+        return self._next()
+
+    def _next(self):
+        _, pose = next(self._track)
+        return (*self._slots.popleft(), pose)
+
+    def finish(self):
+        """The last slot's pose (None when no slot ran)."""
+        if not self._slots:
+            return None
+        out = self._next()
+        self._track.close()
+        return out
+
+
+def _between(a: Pose | None, b: Pose | None, s: float) -> Pose | None:
+    """The pose a fraction ``s`` of the way from ``a`` to ``b`` (physics' hierarchical
+    interpolation: limbs swing along arcs); None where either is None."""
+    from physics.skeleton import interpolate
+
+    if a is None or b is None:
+        return None
+    p = interpolate(a.positions, b.positions, np.array([s]))[0]
+    return Pose(p, np.minimum(a.confidence, b.confidence), t=a.t + s * (b.t - a.t),
+                frame=b.frame)

@@ -3,9 +3,11 @@
 It looks up the pitch (towards the goal, +Y) from behind the kicker's left and above,
 always from the same direction, and frames the avatar and the ball together: it aims at
 the middle of their bounding box and stands back just far enough for every bone and the
-ball to fit inside the picture with a margin. Aim and distance follow with a critically
-damped spring driven by the world's clock (``WorldState.t``), so a replay renders the
-same frames every time; a jump back in time (a new replay) snaps it.
+ball to fit inside the picture with a margin. While a shot is on its way up the pitch
+(the ball in play, faster than ``shot_speed`` towards the goal) the goal's mouth is
+framed too, so the picture shows the flight and where it ends. Aim and distance follow
+with a critically damped spring driven by the world's clock (``WorldState.t``), so a
+replay renders the same frames every time; a jump back in time (a new replay) snaps it.
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ class FollowCamera:
         min_distance, max_distance: metres from the aim point; when the ball is too far
             from the avatar to frame both, the camera favours the ball.
         smoothing: spring time constant, seconds.
+        shot_speed: m/s up the pitch above which a ball in play is a shot and the goal
+            is framed with it (``inf``: never).
     """
 
     fov_y: float = 45.0
@@ -37,6 +41,7 @@ class FollowCamera:
     min_distance: float = 4.5
     max_distance: float = 16.0
     smoothing: float = 0.3
+    shot_speed: float = 3.0
 
     def __post_init__(self) -> None:
         self._aim = None
@@ -73,6 +78,11 @@ class FollowCamera:
         pts = [b.centre[ok] + ext, b.centre[ok] - ext, ball + r, ball - r]
         if not np.any(ok):  # nobody tracked: keep the studio centre in view
             pts.append(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.8]]))
+        goal = getattr(state, "goal", None)
+        if (goal is not None and getattr(state, "ball_in_play", False)
+                and float(state.ball.velocity[1]) > self.shot_speed):
+            x, y, z = goal.post_x, goal.line_y, goal.height
+            pts.append(np.array([[-x, y, 0.0], [x, y, 0.0], [-x, y, z], [x, y, z]]))
         return np.vstack([np.atleast_2d(p) for p in pts])
 
     def update(self, state) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.studio import soccer
 from app.studio.motion import (
     Clip,
     MotionError,
@@ -32,13 +33,34 @@ from app.studio.skeleton import Skeleton
 
 SCRIPTED = ("sweep",)
 
+DEFAULT_POWER = {"drive": 0.8, "pass": 0.5}
+"""A soccer kick's power when the program does not give one (``drive@0.6``)."""
+
 
 def clip_names() -> list[str]:
     """Every clip a program may name."""
-    return sorted(set(deepmimic_names()) | set(SCRIPTED))
+    return sorted(set(deepmimic_names()) | set(SCRIPTED) | set(soccer.names()))
 
 
 def load_clip(name: str, skeleton: Skeleton, timing: MotionTiming) -> Clip:
+    base, at, power_text = name.partition("@")
+    kick = soccer.parse_name(base)
+    if kick is not None:
+        kind, foot = kick
+        power = DEFAULT_POWER[kind]
+        if at:
+            try:
+                power = float(power_text)
+            except ValueError:
+                power = -1.0
+            if not 0.0 <= power <= 1.0:
+                raise MotionError(f"program item {name!r}: expected {base}@POWER with POWER "
+                                  "from 0 (gentle) to 1 (full)")
+        ball = soccer.BALL if foot == "r" else (-soccer.BALL[0], soccer.BALL[1])
+        return soccer.kick_clip(skeleton, kind, foot, power, ball=ball, name=name)
+    if at:
+        raise MotionError(f"program item {name!r}: only the soccer kicks "
+                          f"({', '.join(soccer.names())}) take @POWER")
     if name == "sweep":
         return sweep_clip(skeleton)
     path = motions_dir() / f"humanoid3d_{name}.txt"
@@ -150,6 +172,20 @@ class Program:
         k = int(np.searchsorted(self._starts, u, side="right") - 1)
         k = min(k, len(self._cycle) - 1)
         return self._play(self._cycle[k], u - self._starts[k])
+
+    def strikes(self, until: float) -> list[tuple[float, soccer.SoccerClip]]:
+        """Every soccer kick's strike before ``until`` seconds: (take time of the strike,
+        its clip, which says where the ball lies), in time order."""
+        out = []
+        n = 0
+        while self.preroll + n * self.period < until:
+            for start, seg in zip(self._starts[:-1], self._cycle, strict=True):
+                if isinstance(seg.clip, soccer.SoccerClip):
+                    t = self.preroll + n * self.period + float(start) + seg.clip.strike
+                    if t < until:
+                        out.append((t, seg.clip))
+            n += 1
+        return out
 
     @staticmethod
     def _play(seg: _Segment, local: float) -> MotionPose:

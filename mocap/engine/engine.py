@@ -203,6 +203,13 @@ class Engine:
         self.views.check_frames(frames)
         return self.views.analyze(frames, self._hints(), self._grid())
 
+    def start_sequence(self) -> None:
+        """Start now what :meth:`track` starts at its first frame set (with
+        ``processes=2``, the segmenting process: about half a second), so that a live
+        loop's clock does not pay for it."""
+        if self.params.processes != 1:
+            self.views.start_segmenting()
+
     def track(self, frame_sets: Iterable[dict[str, np.ndarray | None]]
               ) -> Iterator[tuple[dict[str, np.ndarray | None], Pose]]:
         """Poses of a sequence of frame sets: yields ``(frames, pose)`` per frame set,

@@ -1,0 +1,42 @@
+"""The session's picture in its own process: the same pixels as in the loop's process,
+the best picture kept, and the video written."""
+
+import cv2
+import numpy as np
+
+from app.live.picture import PictureProcess, compose
+from app.render.scene import SceneRenderer
+from mocap.model import Body
+from physics.world import World
+
+
+def test_the_picture_process_draws_what_the_loop_would(tmp_path):
+    world = World(body=Body.default())
+    try:
+        world.place_ball((0.0, 2.0, 0.5), velocity=(0.0, 12.0, 3.0))
+        states = []
+        for _ in range(3):
+            world.step_frame(None)
+            states.append(world.state())
+    finally:
+        world.close()
+    strip = np.full((60, 320, 3), 90, np.uint8)
+    lines = ["t 0.0 s", "goals 0 / shots 1"]
+    here = SceneRenderer(size=(320, 180))
+    want = [compose(here, s, strip, lines, "GOAL!" if i == 1 else None)
+            for i, s in enumerate(states)]
+    video = tmp_path / "v.mp4"
+    with PictureProcess((320, 180), video=video, fps=15) as pictures:
+        for i, s in enumerate(states):
+            pictures.submit(s, strip, lines, "GOAL!" if i == 1 else None,
+                            score=[1.0, 5.0, 2.0][i])
+    frames, last, best = pictures.result
+    assert frames == 3
+    assert np.array_equal(last, want[2])
+    assert np.array_equal(best, want[1])  # the highest score
+    assert last.shape == (240, 320, 3)
+    cap = cv2.VideoCapture(str(video))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == 3
