@@ -1,9 +1,11 @@
 """The ``kickcap`` command line.
 
-Each subcommand lives in its own module under :mod:`app.commands` and exposes
-``register(subparsers)``, which adds its parser and sets ``func`` (called with the
-parsed arguments; returns the exit status). Modules are imported lazily only for the
-command that runs, so ``kickcap --help`` stays fast.
+Each subcommand lives in its own module under :mod:`app.commands`, named as the
+command, and exposes ``register(subparsers)``, which adds its parser and sets ``func``
+(called with the parsed arguments; returns the exit status). Only the module of the
+command that runs is imported (``kickcap replay`` does not pay for scipy or the engine
+that other commands import); ``kickcap --help``, or anything that is not a command's
+name, imports them all to list them.
 
 Errors: an :class:`~mocap.errors.InputError` (a file, field or argument that is not
 what was expected) or an ``OSError`` (a file or device that cannot be used) is printed
@@ -33,20 +35,24 @@ def _command_modules() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(app.commands.__path__))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser: with every command, or with ``command`` alone when it
+    names one (its arguments, help and errors are the same either way)."""
     parser = argparse.ArgumentParser(
         prog="kickcap",
         description="Markerless multi-camera motion capture driving an avatar that kicks a ball.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _command_modules():
+    names = _command_modules()
+    for name in [command] if command in names else names:
         module = importlib.import_module(f"app.commands.{name}")
         module.register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else argv
+    parser = build_parser(words[0] if words else None)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

@@ -25,6 +25,16 @@ solver:
   # ball is split into pybullet steps in which neither moves more than this (m); the
   # hooks still see one step (physics/avatar.py Avatar.splits).
   contact_travel: 0.005
+  # Bones collide with the ball alone, so a bone that cannot reach it in a frame (its
+  # whole sweep farther from the ball than the ball can come, even if another bone
+  # kicks it) is not driven: it sleeps and is placed on its pose at the frame's end
+  # (physics/avatar.py). A step with no bone driven and the ball at rest on the ground,
+  # slower than skip_rest_speed (m/s), is not run at all: the clock and the hooks go
+  # on, the ball stays (physics/world.py). A resting ball in pybullet creeps at most
+  # ~3e-5 m/s; 0.001 lets it settle first. false: every bone driven, every step run
+  # (the reference; replays agree with it to well under a millimetre).
+  dormant_bones: true
+  skip_rest_speed: 0.001
 
 ball:                      # FIFA size 5
   radius: 0.11

@@ -13,10 +13,23 @@ of the frame and it need not move faster than ``avatar.max_bone_speed`` (faster 
 tracking glitch). An untracked bone stops where it is, with its collisions off, and is
 not moved; a bone that becomes tracked again is placed at its pose while its
 collisions are off and gets them back only once it is clear of the ball.
+
+*Dormant* bones (``solver.dormant_bones``): a bone that cannot reach the ball in a
+frame - its whole planned sweep stays farther from the ball than the ball can come in
+that frame, even if another bone kicks it (:func:`may_reach`) - is not driven: it
+sleeps in pybullet (not integrated, so gravity does not move it) and is placed once
+at the frame's end on its pose. So between a frame's steps it is where the frame
+began (it cannot touch the ball there either); at every frame's end, what
+:meth:`Avatar.states` and a renderer see is the same as when every bone is driven. A
+bone that wakes is on its plan (it was placed at the previous frame's end pose), so
+it is driven from there as if it had been driven all along. Untracked bones and bones
+waiting with their collisions off sleep too. With every bone dormant and the ball at
+rest :class:`physics.world.World` skips the pybullet step altogether.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,9 +94,11 @@ def rotation_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def segment_point_distance(centre, axis, half, point) -> np.ndarray:
-    """(B,) distance from ``point`` (3,) to each capsule's axis segment, metres."""
-    t = np.clip(np.sum((point - centre) * axis, axis=-1), -half, half)
-    return np.linalg.norm(centre + t[:, None] * axis - point, axis=-1)
+    """(..., B) distance from ``point`` (3,) to each capsule's axis segment, metres
+    (centre, axis (..., B, 3), half (B,))."""
+    t = np.minimum(np.maximum(np.sum((point - centre) * axis, axis=-1), -half), half)
+    r = centre + t[..., None] * axis - point
+    return np.sqrt(np.sum(r * r, axis=-1))
 
 
 def _clip_norm(v: np.ndarray, limit: np.ndarray | float) -> np.ndarray:
@@ -94,6 +109,34 @@ def _clip_norm(v: np.ndarray, limit: np.ndarray | float) -> np.ndarray:
 
 
 _CHUNK = 64  # frames planned at a time when the poses are announced (Avatar.preplan)
+
+
+def may_reach(gap: np.ndarray, sweep: np.ndarray, speed: np.ndarray, candidates: np.ndarray,
+              ball_speed: float, frame_dt: float, fall: float, margin: float) -> np.ndarray:
+    """(B,) bool: which candidate bones may touch the ball within a frame (pure).
+
+    A bone's points stay within ``sweep`` of its capsule at the frame's start, and the
+    ball within ``V * frame_dt + fall`` of where it starts, where V bounds its speed: it
+    starts at ``ball_speed`` and a bone moving at ``u`` can raise it by at most
+    ``(1 + e) u <= 2 u`` (e the restitution; the pitch, posts and net never speed it
+    up). V therefore grows with every bone that may touch it, until no more can.
+
+    Args:
+        gap: (B,) metres between each capsule's surface and the ball's at the frame's
+            start (inf when unknown). sweep: (B,) metres, the most any point of the
+            capsule can move in the frame. speed: (B,) m/s, the fastest any point of it
+            moves. candidates: (B,) bool, the bones to consider (the colliding ones).
+        ball_speed: m/s at the frame's start. frame_dt: seconds. fall: metres the ball
+            can fall in the frame. margin: metres added to every reach.
+    """
+    near = candidates & (gap < sweep + ball_speed * frame_dt + fall + margin)
+    while near.any():
+        v = ball_speed + 2.0 * float(speed[near].sum())
+        more = candidates & (gap < sweep + v * frame_dt + fall + margin)
+        if np.array_equal(more, near):
+            break
+        near = more
+    return near
 
 
 @dataclass(frozen=True)
@@ -107,6 +150,7 @@ class BodyShape:
     length: np.ndarray  # (B,) bone lengths, metres
     needs: np.ndarray  # (B, 14) bool
     substeps: int
+    dt: float  # one physics step, seconds
 
 
 @dataclass(frozen=True)
@@ -122,6 +166,11 @@ class FrameGeometry:
             point of the capsule moves in each step (its centre's move plus the turn
             times its far end's distance; 0 where not valid). travel: (F, B) the most
             of that over the frame's steps.
+        sweep: (F, B) metres, the sum of step_travel over the frame (a bound on how far
+            any point of the capsule gets from where the frame starts).
+        end_quat: (F, B, 4) xyzw, the capsules' orientation at the frame's end.
+        velocity, omega: (F, n, B, 3) m/s and rad/s, each step's feed-forward (the
+            centre's move and the turn over one step, dt seconds).
     """
 
     centre: np.ndarray
@@ -130,12 +179,17 @@ class FrameGeometry:
     valid: np.ndarray
     step_travel: np.ndarray
     travel: np.ndarray
+    sweep: np.ndarray
+    end_quat: np.ndarray
+    velocity: np.ndarray
+    omega: np.ndarray
 
     def frame(self, f: int) -> FrameGeometry:
         """Frame ``f`` alone (F = 1)."""
         s = slice(f, f + 1)
         return FrameGeometry(self.centre[s], self.axis[s], self.turn[s], self.valid[s],
-                             self.step_travel[s], self.travel[s])
+                             self.step_travel[s], self.travel[s], self.sweep[s],
+                             self.end_quat[s], self.velocity[s], self.omega[s])
 
 
 def frame_geometry(p0: np.ndarray, p1: np.ndarray, shape: BodyShape) -> FrameGeometry:
@@ -153,14 +207,17 @@ def frame_geometry(p0: np.ndarray, p1: np.ndarray, shape: BodyShape) -> FrameGeo
     tip = step + np.linalg.norm(rv, axis=-1) * (shape.half + shape.radius)
     step_travel = np.where(valid[:, None, :], tip, 0.0)
     travel = np.nanmax(step_travel, axis=1)
-    return FrameGeometry(c, d, rv, valid, step_travel, travel)
+    with np.errstate(invalid="ignore"):
+        end_quat = quat_from_z(d[:, -1])
+    return FrameGeometry(c, d, rv, valid, step_travel, travel, step_travel.sum(axis=1),
+                         end_quat, np.diff(c, axis=1) / shape.dt, rv / shape.dt)
 
 
 class Avatar:
     """The bones in one pybullet world; :class:`physics.world.World` drives it.
 
     Per frame: :meth:`begin_frame` with the new pose, then :meth:`drive` before each of
-    the frame's physics steps.
+    the frame's physics steps and :meth:`end_frame` after the last.
     """
 
     def __init__(self, client: int, config: PhysicsConfig, body: Body, ball_id: int) -> None:
@@ -178,6 +235,7 @@ class Avatar:
         self.dt = config.time.dt
         self.gravity_dt = np.asarray(config.gravity) * self.dt
         self.max_omega = av.max_correction_speed / np.maximum(self.half + self.radius, 0.05)
+        self.dormant = config.solver.dormant_bones
         B = len(self.names)
         self.ids: list[int] = []
         for i in range(B):
@@ -196,6 +254,9 @@ class Avatar:
                 angularDamping=0.0, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
                 physicsClientId=client,
             )
+            if self.dormant:  # parked, not driven: asleep until it is (see the module note)
+                pb.changeDynamics(bid, -1, activationState=pb.ACTIVATION_STATE_SLEEP,
+                                  physicsClientId=client)
             pb.setCollisionFilterGroupMask(bid, -1, GROUP_AVATAR, GROUP_BALL,
                                            physicsClientId=client)
             pb.setCollisionFilterPair(bid, ball_id, -1, -1, 0, physicsClientId=client)
@@ -210,7 +271,7 @@ class Avatar:
         self.frames = 0
         self._prev: np.ndarray | None = None
         self._shape = BodyShape(body, config.avatar.ankle_from_heel, self.radius, self.half,
-                                self.length, self.needs, self.substeps)
+                                self.length, self.needs, self.substeps, self.dt)
         self._ahead: np.ndarray | None = None  # announced poses (preplan)
         self._ahead_next = 0
         self._chunk = None  # (first frame, FrameGeometry, start poses)
@@ -220,6 +281,15 @@ class Avatar:
         self._ends: tuple[np.ndarray, np.ndarray] | None = None  # this frame's two poses
         self._near = np.zeros(B, dtype=bool)  # colliding bones that may reach the ball
         self._any_near = False
+        self._slack: list[float] | None = None  # per step, see _split_bound
+        self._ball0 = [0.0, 0.0, 0.0]
+        # Driven this frame (all of them unless solver.dormant_bones); the rest sleep.
+        self.driven = np.ones(B, dtype=bool) if not self.dormant else np.zeros(B, dtype=bool)
+        self.any_driven = not self.dormant
+        self._asleep = ~self.driven
+        self._drive_ids: list[int] = list(self.ids)
+        self._plan_v = self._plan_w = None  # (n, B, 3) every bone's plan, m/s and rad/s
+        self._zero = np.zeros((self.substeps, B, 3))  # (read only) no bone commanded
 
     # --- per frame ----------------------------------------------------------------
 
@@ -273,30 +343,70 @@ class Avatar:
             clear = self.clear_of(ball_position, c[0], d[0])
             for i in np.flatnonzero(want & clear):
                 self._set_colliding(i, True)
-        self._plan(c, d, rv)
         self._geom = g
         # Which colliding bones could reach the ball in this frame: their whole travel,
         # the ball's (and a fall under gravity), with a margin of one contact step.
         frame_dt = self.substeps * self.dt
-        reach = (g.step_travel[0].sum(axis=0) + ball_speed * frame_dt
-                 + 0.5 * abs(self.gravity_dt[2]) / self.dt * frame_dt**2
-                 + self.cfg.solver.contact_travel)
+        fall = 0.5 * abs(self.gravity_dt[2]) / self.dt * frame_dt**2
+        sweep = g.sweep[0]
         gap = self._gaps(ball_position, c[0], d[0])
-        self._near = self.colliding & (gap < reach)
+        margin = self.cfg.solver.contact_travel
+        if self.dormant:
+            driven = may_reach(gap, sweep, g.travel[0] / self.dt, self.colliding, ball_speed,
+                               frame_dt, fall, margin)
+            if not np.array_equal(driven, self.driven):
+                self._set_driven(driven)
+            self._near = driven
+        else:
+            reach = sweep + ball_speed * frame_dt + fall + margin
+            self._near = self.colliding & (gap < reach)
         self._any_near = bool(self._near.any())
+        self._split_bound(ball_position)
+        self._plan(c, d, rv)
         self.frames += 1
+
+    def _split_bound(self, ball_position: np.ndarray) -> None:
+        """For :meth:`splits`: per step, the least of (gap to the ball where it is now
+        - the step's travel) over the near bones; a ball that has moved ``m`` since
+        cannot be closer than that minus ``m`` (the triangle inequality), so most steps
+        need no distances computed."""
+        self._ball0 = np.asarray(ball_position, dtype=np.float64).tolist()
+        if not self._any_near:
+            self._slack = None
+            return
+        g, near = self._geom, np.flatnonzero(self._near)
+        n = self.substeps
+        gap = self._gaps(ball_position, g.centre[0][:n, near], g.axis[0][:n, near], near)
+        self._slack = (gap - g.step_travel[0][:, near]).min(axis=1).tolist()
+
+    def _set_driven(self, driven: np.ndarray) -> None:
+        """Wake the bones driven this frame, put the others to sleep (dormant bones)."""
+        cl = self.client
+        for i in np.flatnonzero(driven & self._asleep):
+            pb.changeDynamics(self.ids[i], -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
+                              physicsClientId=cl)
+        for i in np.flatnonzero(~driven & ~self._asleep):
+            pb.resetBaseVelocity(self.ids[i], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
+                                 physicsClientId=cl)
+            pb.changeDynamics(self.ids[i], -1, activationState=pb.ACTIVATION_STATE_SLEEP,
+                              physicsClientId=cl)
+        self._asleep = ~driven
+        self.driven = driven
+        self.any_driven = bool(driven.any())
+        self._drive_ids = [self.ids[i] for i in np.flatnonzero(driven)]
 
     def _geometry(self, p0: np.ndarray, p1: np.ndarray) -> FrameGeometry:
         """This frame's geometry (F = 1), from the announced chunk when p0 -> p1 is the
         next announced frame."""
         j = self._ahead_next
         ahead = self._ahead
-        if ahead is None or j >= len(ahead) or not np.array_equal(ahead[j], p1, equal_nan=True):
+        # (bytes: the same numbers, NaN included; anything else is planned alone)
+        if ahead is None or j >= len(ahead) or ahead[j].tobytes() != p1.tobytes():
             self._ahead = self._chunk = None
             return frame_geometry(p0[None], p1[None], self._shape)
         ch = self._chunk
-        if ch is None or not (ch[0] <= j < ch[0] + len(ch[1].valid)) or not np.array_equal(
-                ch[2][j - ch[0]], p0, equal_nan=True):
+        if ch is None or not (ch[0] <= j < ch[0] + len(ch[1].valid)) or (
+                ch[2][j - ch[0]].tobytes() != p0.tobytes()):
             stop = min(j + _CHUNK, len(ahead))
             starts = np.concatenate([p0[None], ahead[j:stop - 1]])
             ch = self._chunk = (j, frame_geometry(starts, ahead[j:stop], self._shape), starts)
@@ -307,23 +417,84 @@ class Avatar:
         """Every step's commanded velocities for the frame, from the planned capsules
         c, d (n+1, B, 3) and each step's turn rv (n, B, 3). The bones' drift from their
         plan (only a contact can push such heavy bodies, by well under a millimetre) is
-        corrected in the frame's first step."""
+        corrected in the frame's first step. Only the driven bones are read and
+        commanded (a dormant bone is placed on its pose instead, :meth:`end_frame`)."""
         cl, dt = self.client, self.dt
-        states = [pb.getBasePositionAndOrientation(b, physicsClientId=cl) for b in self.ids]
-        pos = np.array([s[0] for s in states])
-        axis = z_axis(np.array([s[1] for s in states]))
-        v = np.diff(c, axis=0) / dt  # (n, B, 3) feed-forward
-        w = rv / dt
-        v[0] += _clip_norm((c[0] - pos) / dt, self.cfg.avatar.max_correction_speed)
-        w[0] += _clip_norm(rotation_vector(axis, d[0]) / dt, self.max_omega)
-        hold = ~self.tracked
+        g = self._geom
+        self._plan_v, self._plan_w = g.velocity[0], g.omega[0]  # (n, B, 3) feed-forward
+        if self.dormant and not self.any_driven:  # nothing to command
+            self._v = self._w = self._zero
+            self._cmd = []
+            self.velocity, self.omega = self._zero[0], self._zero[0]
+            return
+        v, w = self._plan_v.copy(), self._plan_w.copy()
+        if self.dormant:
+            idx = np.flatnonzero(self.driven)
+        else:
+            idx = slice(None)
+        if self.any_driven:
+            ids = self._drive_ids
+            states = [pb.getBasePositionAndOrientation(b, physicsClientId=cl) for b in ids]
+            pos = np.array([s[0] for s in states])
+            axis = z_axis(np.array([s[1] for s in states]))
+            v[0, idx] += _clip_norm((c[0, idx] - pos) / dt, self.cfg.avatar.max_correction_speed)
+            w[0, idx] += _clip_norm(rotation_vector(axis, d[0, idx]) / dt, self.max_omega[idx])
+        hold = ~self.driven | ~self.tracked
         v[:, hold] = 0.0
         w[:, hold] = 0.0
+        self._command(v, w)
+
+    def _command(self, v: np.ndarray, w: np.ndarray) -> None:
+        """Take (n, B, 3) velocities as the frame's commands (the driven bones')."""
         self._v, self._w = v, w
         # Gravity is integrated into the velocity before the solver runs; pre-subtract it
         # so the solver (and the ball) sees exactly the commanded velocity.
-        self._cmd = list(zip((v - self.gravity_dt).tolist(), w.tolist(), strict=True))
+        if self.dormant:
+            idx = np.flatnonzero(self.driven)
+            self._cmd = list(zip((v[:, idx] - self.gravity_dt).tolist(), w[:, idx].tolist(),
+                                 strict=True))
+        else:
+            self._cmd = list(zip((v - self.gravity_dt).tolist(), w.tolist(), strict=True))
         self.velocity, self.omega = v[0], w[0]
+
+    def end_frame(self) -> None:
+        """After the frame's last physics step: place every dormant tracked bone on its
+        pose at the frame's end (untracked ones stay where they stopped)."""
+        if not self.dormant:
+            return
+        g = self._geom
+        place = np.flatnonzero(self._asleep & self.tracked)
+        if len(place) == 0:
+            return
+        cl = self.client
+        centre = g.centre[0, -1, place].tolist()
+        quat = g.end_quat[0, place].tolist()
+        for i, ci, qi in zip(place.tolist(), centre, quat, strict=True):
+            pb.resetBasePositionAndOrientation(self.ids[i], ci, qi, physicsClientId=cl)
+
+    def wake(self, j: int) -> None:
+        """Drive every dormant tracked bone for the rest of the frame from step ``j``
+        on (the ball was teleported, :meth:`release`): each is placed on its pose at
+        step j first, so it carries on as if it had been driven all along."""
+        g = self._geom
+        if not self.dormant or g is None or j >= self.substeps:
+            return
+        wake = self._asleep & self.tracked
+        if not wake.any():
+            return
+        cl = self.client
+        for i in np.flatnonzero(wake):
+            pb.resetBasePositionAndOrientation(
+                self.ids[i], g.centre[0, j, i].tolist(), quat_from_z(g.axis[0, j, i]).tolist(),
+                physicsClientId=cl)
+        v, w = self._v.copy(), self._w.copy()
+        v[:, wake], w[:, wake] = self._plan_v[:, wake], self._plan_w[:, wake]
+        self._set_driven(self.driven | wake)
+        self._command(v, w)
+        self.velocity, self.omega = v[min(j, self.substeps - 1)], w[min(j, self.substeps - 1)]
+        vj, wj = self._cmd[j]
+        for b, vi, wi in zip(self._drive_ids, vj, wj, strict=True):  # this step's, if set
+            pb.resetBaseVelocity(b, vi, wi, physicsClientId=cl)
 
     def splits(self, k: int, ball_position: np.ndarray, ball_speed: float) -> int:
         """Into how many pybullet steps physics step ``k`` of this frame is split.
@@ -338,6 +509,13 @@ class Avatar:
         """
         if not self._any_near:
             return 1
+        slack = self._slack
+        if slack is not None:
+            x, y, z = ball_position
+            x0, y0, z0 = self._ball0
+            moved = math.sqrt((x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2)
+            if slack[k] > moved + ball_speed * self.dt + self.cfg.solver.contact_travel + 1e-9:
+                return 1  # no near bone can meet it (the exact test below agrees)
         g = self._geom
         near = np.flatnonzero(self._near)
         gap = self._gaps(ball_position, g.centre[0, k, near], g.axis[0, k, near], near)
@@ -351,12 +529,15 @@ class Avatar:
         """Before physics step ``k`` of the frame (or each of the ``split`` pybullet
         steps it is split into): set every bone's velocities."""
         self.velocity, self.omega = self._v[k], self._w[k]
+        if not self.any_driven:
+            return
         if split == 1:
             vk, wk = self._cmd[k]
         else:
-            vk, wk = (self._v[k] - self.gravity_dt / split).tolist(), self._cmd[k][1]
+            vk = self._v[k] if not self.dormant else self._v[k, self.driven]
+            vk, wk = (vk - self.gravity_dt / split).tolist(), self._cmd[k][1]
         cl, reset = self.client, pb.resetBaseVelocity
-        for b, vi, wi in zip(self.ids, vk, wk, strict=True):
+        for b, vi, wi in zip(self._drive_ids, vk, wk, strict=True):
             reset(b, vi, wi, cl)
 
     def _gaps(self, ball_position, centre, axis, bones=slice(None)) -> np.ndarray:
@@ -364,7 +545,8 @@ class Avatar:
         (NaN capsules are infinitely far)."""
         dist = segment_point_distance(centre, axis, self.half[bones], np.asarray(ball_position))
         gap = dist - self.radius[bones] - self.cfg.ball.radius
-        return np.nan_to_num(gap, nan=np.inf)
+        gap[np.isnan(gap)] = np.inf
+        return gap
 
     # --- queries ------------------------------------------------------------------
 
@@ -426,12 +608,23 @@ class Avatar:
             centre, axis = st.centre, st.axis
         return self._gaps(ball_position, centre, axis) >= self.cfg.avatar.clearance
 
-    def release(self, ball_position) -> None:
-        """Turn off the collisions of bones the ball has just been placed onto."""
+    def release(self, ball_position, step: int | None = None) -> None:
+        """Turn off the collisions of bones the ball has just been placed onto.
+
+        Args:
+            ball_position: (3,) metres, where the ball now is.
+            step: how many of the frame's physics steps are done, when the ball is
+                placed during a frame (its dormant bones are then woken, :meth:`wake`).
+        """
+        if step is not None:
+            self.wake(step)
         for i in np.flatnonzero(self.colliding & ~self.clear_of(ball_position)):
             self._set_colliding(i, False)
         self._near = self.colliding.copy()  # the ball moved: every step is checked
+        if self.dormant:
+            self._near &= self.driven
         self._any_near = bool(self._near.any())
+        self._slack = None
 
     def states(self) -> BoneStates:
         """The capsules as they are now (parked bones that never had a pose are NaN)."""

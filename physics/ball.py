@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class BallState:
     velocity: np.ndarray
     spin: np.ndarray
 
-    @property
+    @cached_property  # read many times a step by the hooks (the state never changes)
     def speed(self) -> float:
         """|velocity|, m/s."""
         v = self.velocity
@@ -53,10 +54,16 @@ def air_velocity_change(velocity: np.ndarray, spin: np.ndarray, cfg: BallConfig,
     Returns:
         (3,) m/s to add to the velocity.
     """
+    return np.array(air_dv(velocity, spin, cfg, dt, lift))
+
+
+def air_dv(velocity, spin, cfg: BallConfig, dt: float, lift: bool = True) -> list[float]:
+    """:func:`air_velocity_change` as a list of three floats (the world's loop calls it
+    every step the ball moves)."""
     vx, vy, vz = (float(c) for c in velocity)
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
     if speed < 1e-9:
-        return np.zeros(3)
+        return [0.0, 0.0, 0.0]
     q = 0.5 * cfg.air_density * cfg.area / cfg.mass  # (m/s^2) per (m/s)^2 per coefficient
     k = -q * cfg.drag_coefficient * speed * dt
     dv = [k * vx, k * vy, k * vz]
@@ -69,7 +76,7 @@ def air_velocity_change(velocity: np.ndarray, spin: np.ndarray, cfg: BallConfig,
             cl = min(cfg.lift_slope * cfg.radius * w / speed, cfg.max_lift)
             f = q * cl * speed * speed * dt / n
             dv = [dv[0] + f * cx, dv[1] + f * cy, dv[2] + f * cz]
-    return np.array(dv)
+    return dv
 
 
 def create_ball(client: int, cfg: BallConfig, position, group: int, mask: int) -> int:

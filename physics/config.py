@@ -66,15 +66,29 @@ class TimeConfig:
 
 @dataclass(frozen=True)
 class SolverConfig:
+    """``solver`` in ``configs/physics.yaml``.
+
+    ``dormant_bones``: a bone that cannot reach the ball in a frame sleeps through it
+    and is placed on its pose at the frame's end (:mod:`physics.avatar`), and a step
+    with no bone driven and the ball at rest on the ground - slower than
+    ``skip_rest_speed`` m/s - is not run (:mod:`physics.world`); false drives every
+    bone and runs every step (the reference the dormant world is tested against).
+    """
+
     iterations: int
     contact_breaking_threshold: float
     split_impulse: bool
     contact_travel: float
+    dormant_bones: bool
+    skip_rest_speed: float
 
     def __post_init__(self) -> None:
         if not 0.0 < self.contact_travel <= 0.05:
             raise PhysicsConfigError(
                 "field 'solver.contact_travel': expected metres in (0, 0.05]")
+        if not 0.0 <= self.skip_rest_speed <= 0.05:
+            raise PhysicsConfigError(
+                "field 'solver.skip_rest_speed': expected m/s in [0, 0.05]")
 
 
 @dataclass(frozen=True)

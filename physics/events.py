@@ -123,10 +123,15 @@ class KickDetector(Hook):
 class OutcomeDetector(Hook):
     """Goal or out of play, once per ball in play (the ball is dead until it is reset)."""
 
+    def __init__(self) -> None:
+        self._checked = None  # the ball state last found in play (a skipped step keeps it)
+
     def after_substep(self, world: World, k: int) -> None:
         if not world.ball_in_play:
             return
         b = world.ball
+        if b is self._checked:
+            return
         if pitch.ball_in_goal(b.position, world.goal, world.config.ball.radius):
             world.ball_in_play = False
             world.emit(Event("goal", world.t, {"position": b.position.tolist(), "speed": b.speed}))
@@ -135,3 +140,5 @@ class OutcomeDetector(Hook):
         if line is not None:
             world.ball_in_play = False
             world.emit(Event("out", world.t, {"line": line, "position": b.position.tolist()}))
+            return
+        self._checked = b

@@ -7,8 +7,8 @@ list order::
     substeps x:                                    # 16 at 240 Hz and 15 fps
         before_substep(world, k)                   # bone and air velocities are set
         -- one physics step (split into finer pybullet steps when a bone may meet the
-           ball, Avatar.splits); world.t advances; world.ball and world.contacts
-           (every split's) are read --
+           ball, Avatar.splits; not run when nothing can move, physics.world);
+           world.t advances; world.ball and world.contacts (every split's) are read --
         after_substep(world, k)
     after_step(world, events)                      # once, with the frame's events
 

@@ -24,6 +24,8 @@ class ResetRules(Hook):
     def __init__(self) -> None:
         self.due: float | None = None
         self._still_since: float | None = None
+        self._away_key = None
+        self._away_is = False
 
     def on_event(self, world: World, event: Event) -> None:
         cfg = world.config.reset
@@ -42,8 +44,7 @@ class ResetRules(Hook):
         if cfg.after_rest_s <= 0 or self.due is not None:
             return
         b = world.ball
-        away = np.hypot(*(b.position[:2] - world.ball_rest)) > cfg.reach
-        if away and b.speed < world.config.events.rest_speed:
+        if b.speed < world.config.events.rest_speed and self._away(world, b):
             if self._still_since is None:
                 self._still_since = world.t
             elif world.t - self._still_since >= cfg.after_rest_s - 1e-9:
@@ -51,3 +52,13 @@ class ResetRules(Hook):
                 world.reset_ball()
         else:
             self._still_since = None
+
+    def _away(self, world: World, ball) -> bool:
+        """The ball is more than ``reset.reach`` from its resting point (kept while the
+        ball is the same state: a skipped step, :mod:`physics.world`)."""
+        last = self._away_key
+        if last is None or last[0] is not ball or last[1] is not world.ball_rest:
+            self._away_key = (ball, world.ball_rest)
+            self._away_is = bool(np.hypot(*(ball.position[:2] - world.ball_rest))
+                                 > world.config.reset.reach)
+        return self._away_is

@@ -18,6 +18,15 @@ shorter pybullet steps (``solver.contact_travel``, :meth:`Avatar.splits
 <physics.avatar.Avatar.splits>`), so a fast foot's contact is solved at its first touch;
 the hooks still see one step. Nothing reads the wall clock or a global random
 generator: the same poses give the same trajectory, bit for bit, on the same machine.
+
+With ``solver.dormant_bones`` a bone that cannot reach the ball in a frame is not
+driven (:mod:`physics.avatar`), and a physics step in which no bone is driven while
+the ball is at rest on the ground (slower than ``solver.skip_rest_speed``, touching
+the pitch in the last step pybullet ran) is *skipped*: pybullet is not stepped, yet
+the clock, the hooks and the events advance as usual; ``world.ball`` is unchanged and
+``world.contacts`` are the ball's contacts with the pitch, the goal and the net as
+last read. Nothing but a bone or :meth:`World.place_ball` can set a resting ball
+moving; a hook that moves the ball must use :meth:`World.place_ball`.
 """
 
 from __future__ import annotations
@@ -30,7 +39,7 @@ import numpy as np
 from mocap.errors import InputError
 from mocap.model import JOINTS, Body, Pose
 from physics.avatar import GROUP_AVATAR, GROUP_BALL, GROUP_STATIC, Avatar, BoneStates
-from physics.ball import BallState, air_velocity_change, create_ball, read_ball
+from physics.ball import BallState, air_dv, create_ball, read_ball
 from physics.bullet import pb
 from physics.config import PhysicsConfig
 from physics.events import Event, KickDetector, OutcomeDetector
@@ -128,6 +137,9 @@ class World:
         self.start_t = float(start_t)
         self.steps = 0
         self.split_steps = 0  # physics steps split near the ball (Avatar.splits)
+        self.skipped_steps = 0  # physics steps not run: nothing could move (module note)
+        self._frame_step0: int | None = None  # self.steps when this frame began, in a frame
+        self._resting = False  # the ball at rest on the ground (a step may be skipped)
         self.t = self.start_t
         self.ball_in_play = True
         self.resets = 0
@@ -160,37 +172,65 @@ class World:
         after = [h.after_substep for h in self.hooks if _overrides(h, "after_substep")]
         cl, dt, ball_id = self.client, self.config.time.dt, self.ball_id
         step, contact_points = pb.stepSimulation, pb.getContactPoints
-        for k in range(self.config.time.substeps):
-            split = self.avatar.splits(k, self.ball.position, self.ball.speed)
-            self.avatar.drive(k, split)
-            self._apply_air()
+        av, n = self.avatar, self.config.time.substeps
+        self._frame_step0 = self.steps
+        for k in range(n):
+            quiet = self._resting and not av.any_driven  # nothing can move: not stepped
+            if not quiet:
+                split = av.splits(k, self.ball.position, self.ball.speed)
+                av.drive(k, split)
+                if not self._resting:
+                    self._apply_air()
             for f in before:
                 f(self, k)
+            if quiet and not (self._resting and not av.any_driven):  # a hook woke it
+                quiet = False
+                split = av.splits(k, self.ball.position, self.ball.speed)
+                av.drive(k, split)
             self.ball_before = self.ball
-            if split == 1:
+            if quiet:
+                self.skipped_steps += 1
+            elif split == 1:
                 step(cl)
                 self.contacts = [Contact(p[2], p[9], np.array(p[6]), np.array(p[7]))
                                  for p in contact_points(ball_id, physicsClientId=cl)]
+                self.ball = read_ball(cl, ball_id)
+                self._resting = self._at_rest()
             else:  # a bone may meet the ball: finer pybullet steps (Avatar.splits)
                 pb.setPhysicsEngineParameter(fixedTimeStep=dt / split, physicsClientId=cl)
                 self.contacts = []
                 for j in range(split):
                     if j:
-                        self.avatar.drive(k, split)
+                        av.drive(k, split)
                     step(cl)
                     self.contacts += [
                         Contact(p[2], p[9], np.array(p[6]), np.array(p[7]), (j + 1) / split)
                         for p in contact_points(ball_id, physicsClientId=cl)]
                 pb.setPhysicsEngineParameter(fixedTimeStep=dt, physicsClientId=cl)
                 self.split_steps += 1
+                self.ball = read_ball(cl, ball_id)
+                self._resting = self._at_rest()
+            if k == n - 1:
+                av.end_frame()
+                self._frame_step0 = None
             self.steps += 1
             self.t = self.start_t + self.steps * dt
-            self.ball = read_ball(cl, ball_id)
             for f in after:
                 f(self, k)
         for h in self.hooks:
             h.after_step(self, events)
         return events
+
+    def _at_rest(self) -> bool:
+        """After a pybullet step: the ball may sleep through the next steps (dormant
+        bones only): slow, on the ground, touching no bone. The contacts kept for the
+        skipped steps are then the ball's with the static parts."""
+        if not self.avatar.dormant or self.ball.speed >= self.config.solver.skip_rest_speed:
+            return False
+        if not any(c.body == self._ground for c in self.contacts):
+            return False
+        bones = self.avatar.bone_of
+        return not any(c.body in bones for c in self.contacts)
 
     def emit(self, event: Event) -> None:
         """Record an event of this frame and tell every hook (``on_event``)."""
@@ -203,11 +243,10 @@ class World:
         if b.speed < 1e-6:
             return
         airborne = b.position[2] > self.config.ball.radius + self.config.events.airborne_height
-        dv = air_velocity_change(b.velocity, b.spin, self.config.ball, self.config.time.dt,
-                                 lift=airborne)
-        v = b.velocity
+        v, spin = b.velocity.tolist(), b.spin.tolist()
+        dv = air_dv(v, spin, self.config.ball, self.config.time.dt, lift=airborne)
         pb.resetBaseVelocity(self.ball_id, [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]],
-                             b.spin.tolist(), physicsClientId=self.client)
+                             spin, physicsClientId=self.client)
 
     # --- the ball -----------------------------------------------------------------
 
@@ -232,8 +271,10 @@ class World:
         pb.resetBasePositionAndOrientation(self.ball_id, pos, [0, 0, 0, 1], physicsClientId=cl)
         pb.resetBaseVelocity(self.ball_id, [float(v) for v in velocity],
                              [float(v) for v in spin], physicsClientId=cl)
-        self.avatar.release(np.array(pos))
+        done = None if self._frame_step0 is None else self.steps - self._frame_step0
+        self.avatar.release(np.array(pos), done)
         self.ball = self.ball_before = read_ball(cl, self.ball_id)
+        self._resting = False  # the next step is run: it finds the ball's contacts
         self.ball_in_play = True
 
     def ball_on_ground(self) -> bool:

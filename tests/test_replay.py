@@ -113,5 +113,6 @@ def test_timing_is_opt_in_and_kept_apart(capsys):
     assert set(doc) == {"events", "summary", "warnings"}
     assert t["physics_s"] > 0 and t["duration_s"] == 4.0
     assert t["realtime_factor"] == pytest.approx(4.0 / t["physics_s"], rel=0.01)
+    assert t["command_s"] >= t["physics_s"]
     kick = doc["events"][0]
     assert kick["foot_point"] == "instep" and len(kick["bone_point"]) == 3

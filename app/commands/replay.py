@@ -54,6 +54,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    started = time.perf_counter()  # (--timing's command_s: the imports below included)
     from mocap.model import Body
     from physics.config import PhysicsConfig
     from physics.replay import replay_file
@@ -75,7 +76,7 @@ def run(args) -> int:
     finally:
         if video is not None:
             video.close()
-    timing = _timing(result) if args.timing else None
+    timing = _timing(result, time.perf_counter() - started) if args.timing else None
     if args.json:
         doc = result.to_json()
         if timing is not None:
@@ -87,17 +88,21 @@ def run(args) -> int:
             print(f"video: {args.video} ({video.frames} frames)")
         if timing is not None:
             print(f"  physics: {timing['physics_s']:.3f} s wall for {timing['duration_s']:.2f} s "
-                  f"of recording ({timing['realtime_factor']:.0f}x real time)")
+                  f"of recording ({timing['realtime_factor']:.0f}x real time); the command "
+                  f"{timing['command_s']:.3f} s")
     return 0
 
 
-def _timing(result) -> dict:
+def _timing(result, command_s: float) -> dict:
     """The replay's wall time (``--timing``): physics alone (world built, every frame
-    stepped; reading the file and printing excluded) and the real-time factor."""
+    stepped; reading the file and printing excluded) and its real-time factor, and
+    ``command_s``: the command's own wall time up to printing (importing the physics,
+    reading the file, the replay; not the interpreter's start, ~0.1 s more)."""
     duration = float(result.summary["duration"])
     wall = float(result.physics_s)
     return {"physics_s": round(wall, 4), "duration_s": round(duration, 4),
-            "realtime_factor": round(duration / wall, 1) if wall > 0 else None}
+            "realtime_factor": round(duration / wall, 1) if wall > 0 else None,
+            "command_s": round(command_s, 4)}
 
 
 def _print_human(path, result) -> None:
