@@ -5,6 +5,7 @@ import cv2
 import numpy as np
 
 from app.live.picture import PictureProcess, compose
+from app.live.session import camera_strip, strip_tiles
 from app.render.scene import SceneRenderer
 from mocap.model import Body
 from physics.world import World
@@ -20,21 +21,23 @@ def test_the_picture_process_draws_what_the_loop_would(tmp_path):
             states.append(world.state())
     finally:
         world.close()
-    strip = np.full((60, 320, 3), 90, np.uint8)
+    views = {"h0": np.full((480, 640, 3), 90, np.uint8), "h1": None}
+    tiles = strip_tiles(views, {}, 320, status={"h1": "unplugged"})
     lines = ["t 0.0 s", "goals 0 / shots 1"]
     here = SceneRenderer(size=(320, 180))
+    strip = camera_strip(views, {}, 320, status={"h1": "unplugged"})
     want = [compose(here, s, strip, lines, "GOAL!" if i == 1 else None)
             for i, s in enumerate(states)]
     video = tmp_path / "v.mp4"
     with PictureProcess((320, 180), video=video, fps=15) as pictures:
         for i, s in enumerate(states):
-            pictures.submit(s, strip, lines, "GOAL!" if i == 1 else None,
+            pictures.submit(s, tiles, lines, "GOAL!" if i == 1 else None,
                             score=[1.0, 5.0, 2.0][i])
     frames, last, best = pictures.result
     assert frames == 3
     assert np.array_equal(last, want[2])
     assert np.array_equal(best, want[1])  # the highest score
-    assert last.shape == (240, 320, 3)
+    assert last.shape == (180 + strip.shape[0], 320, 3)
     cap = cv2.VideoCapture(str(video))
     n = 0
     while cap.read()[0]:

@@ -213,7 +213,8 @@ def _print(s: dict) -> None:
           f"{s['fps']:.1f} fps against the 15 fps clock "
           f"(frame {s['frame_ms_mean']:.1f} ms mean, {s['frame_ms_p95']:.1f} ms p95, "
           f"budget {s['budget_ms']} ms)")
-    print("  stages (ms, mean): " + ", ".join(f"{k} {v:.1f}" for k, v in s["stages_ms"].items()))
+    print("  stages (ms, mean / p95): " + ", ".join(
+        f"{k} {v:.1f} / {s['stages_ms_p95'][k]:.1f}" for k, v in s["stages_ms"].items()))
     print(f"  kicks: {len(s['kicks'])}   goals: {s['goals']}   (balls laid: {s['balls_laid']})")
     for k in s["shots"]:
         where = f" ({k['foot_point']})" if "foot_point" in k else ""

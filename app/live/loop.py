@@ -103,6 +103,9 @@ class LoopStats:
             "stages_ms": {
                 s: round(float(np.mean(v)), 2) for s, v in self.stage_ms.items() if v
             },
+            "stages_ms_p95": {
+                s: round(float(np.percentile(v, 95)), 2) for s, v in self.stage_ms.items() if v
+            },
         }
 
 

@@ -6,7 +6,8 @@ share one interpreter lock with it (a render thread starves: measured, one pictu
 400 ms while the loop ran). :class:`PictureProcess` runs the scene renderer, the HUD,
 the video writer and the window in a spawned child: the loop hands it the world's
 state, the camera strip and the HUD's text for frame k and goes on to frame k+1 while
-the child draws k. The loop waits only when the child is still drawing k-1 (a pipe
+the child draws k (the camera strip too: the loop only shrinks the views to tiles).
+The loop waits only when the child is still drawing k-1 (a pipe
 holds one frame), so a picture that takes too long still shows as frame time, never as
 an unbounded queue. The pictures are the ones :class:`app.live.session.Session` draws
 in-process, pixel for pixel.
@@ -61,6 +62,7 @@ def _child(conn, size, video, fps, lp_threads) -> None:
         os.environ["LP_NUM_THREADS"] = str(lp_threads)
     import cv2
 
+    from app.live.session import draw_strip
     from app.render.scene import SceneRenderer
 
     renderer = SceneRenderer(size=size)
@@ -72,7 +74,8 @@ def _child(conn, size, video, fps, lp_threads) -> None:
             msg = conn.recv()
             if msg is None:
                 break
-            state, strip, lines, banner_text, score = msg
+            state, tiles, lines, banner_text, score = msg
+            strip = draw_strip(tiles, size[0]) if tiles else None
             pic = compose(renderer, state, strip, lines, banner_text)
             if video is not None:
                 if writer is None:
@@ -119,11 +122,13 @@ class PictureProcess:
             raise RuntimeError("the picture process did not start")
         self.result: tuple | None = None
 
-    def submit(self, state, strip: np.ndarray, lines: list[str], banner_text: str | None,
+    def submit(self, state, tiles: list, lines: list[str], banner_text: str | None,
                score: float | None = None) -> None:
         """Hand over frame k (returns once the child has taken it: when it is done
-        with frame k-1). ``score``: the frame with the highest is kept as the best."""
-        self._conn.send((state, strip, lines, banner_text, score))
+        with frame k-1): the world's state, the camera strip's
+        :func:`~app.live.session.strip_tiles` (drawn there), the HUD's lines and
+        banner. ``score``: the frame with the highest is kept as the best."""
+        self._conn.send((state, tiles, lines, banner_text, score))
 
     def close(self) -> tuple[int, np.ndarray | None, np.ndarray | None]:
         if self.result is None:

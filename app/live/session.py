@@ -44,37 +44,65 @@ class SessionLog:
     last_picture: np.ndarray | None = None
 
 
-def camera_strip(frames: dict, records: dict, width: int, columns: int = 3,
-                 status: dict | None = None) -> np.ndarray:
-    """The camera views in a grid ``width`` pixels wide, each drawn small with its
-    silhouette contour and features (drawn at the tile's scale: cheap); a camera
-    without a frame says why (``status``: camera -> word, default "no frame")."""
+def strip_tiles(frames: dict, records: dict, width: int, columns: int = 3,
+                status: dict | None = None) -> list[tuple]:
+    """What :func:`camera_strip` draws, made small: per camera ``(name, tile, record,
+    why, scale)``, the image resized to its tile by ``scale``, its record without the
+    full-size masks (the top view's core resized with it), or ``why`` it has no frame.
+    Cheap to hand to another process, which draws them with :func:`draw_strip`."""
+    import dataclasses
+
     tw = width // columns
-    tiles = []
+    out = []
     for name, img in frames.items():
         if img is None:
+            out.append((name, None, None, (status or {}).get(name) or "no frame", 1.0))
+            continue
+        scale = tw / img.shape[1]
+        size = (tw, max(1, int(round(img.shape[0] * scale))))
+        tile = cv2.resize(img, size, interpolation=cv2.INTER_LINEAR)
+        rec = records.get(name)
+        if rec is not None:
+            core = (None if rec.core is None else
+                    cv2.resize(rec.core, size, interpolation=cv2.INTER_NEAREST))
+            rec = dataclasses.replace(rec, mask=None, core=core, skin_blobs=None, timings={})
+        out.append((name, tile, rec, None, scale))
+    return out
+
+
+def draw_strip(tiles: list[tuple], width: int, columns: int = 3) -> np.ndarray:
+    """The camera views of :func:`strip_tiles` in a grid ``width`` pixels wide, each with
+    its silhouette contour and features drawn at the tile's scale."""
+    tw = width // columns
+    drawn = []
+    for name, tile, rec, why, scale in tiles:
+        if tile is None:
             th = int(round(tw * 3 / 4))
             tile = np.zeros((th, tw, 3), np.uint8)
-            why = (status or {}).get(name) or "no frame"
             cv2.putText(tile, f"{name}: {why}", (6, th // 2), cv2.FONT_HERSHEY_SIMPLEX,
                         0.45, (0, 0, 255), 1)
-        else:
-            scale = tw / img.shape[1]
-            rec = records.get(name)
-            tile = (draw_view(img, rec, scale=scale) if rec is not None else
-                    cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
-        tiles.append(tile)
-    th = max(t.shape[0] for t in tiles)
+        elif rec is not None:
+            tile = draw_view(tile, rec, scale=scale, resized=True)
+        drawn.append(tile)
+    th = max(t.shape[0] for t in drawn)
     rows = []
-    for r in range(0, len(tiles), columns):
+    for r in range(0, len(drawn), columns):
         row = [cv2.resize(t, (tw, th)) if t.shape[:2] != (th, tw) else t
-               for t in tiles[r : r + columns]]
+               for t in drawn[r : r + columns]]
         row += [np.zeros((th, tw, 3), np.uint8)] * (columns - len(row))
         rows.append(np.hstack(row))
     grid = np.vstack(rows)
     if grid.shape[1] != width:
         grid = np.hstack([grid, np.zeros((grid.shape[0], width - grid.shape[1], 3), np.uint8)])
     return grid
+
+
+def camera_strip(frames: dict, records: dict, width: int, columns: int = 3,
+                 status: dict | None = None) -> np.ndarray:
+    """The camera views in a grid ``width`` pixels wide, each drawn small with its
+    silhouette contour and features (drawn at the tile's scale: cheap); a camera
+    without a frame says why (``status``: camera -> word, default "no frame")."""
+    return draw_strip(strip_tiles(frames, records, width, columns, status), width, columns)
 
 
 class Session:
@@ -191,8 +219,8 @@ class Session:
                   if self.monitor is not None else
                   self.status() if self.status is not None else None)
         width = self.picture.size[0] if self.picture is not None else self.renderer.size[0]
-        strip = camera_strip(state.frames, self.engine.diagnostics.records, width,
-                             status=status)
+        tiles = strip_tiles(state.frames, self.engine.diagnostics.records, width,
+                            status=status)
         stats = self.loop.stats
         fps = stats.frames / max(state.t, 1e-9) if state.t > 0 else float("nan")
         stage = "  ".join(f"{k} {np.mean(v[-15:]):.0f}" for k, v in stats.stage_ms.items() if v)
@@ -211,11 +239,11 @@ class Session:
         if best:
             self._best_kick_speed = speed
         if self.picture is not None:
-            self.picture.submit(world, strip, lines + self.log.messages[-3:], goal,
+            self.picture.submit(world, tiles, lines + self.log.messages[-3:], goal,
                                 speed if best else None)
             return
-        state.picture = compose(self.renderer, world, strip, lines + self.log.messages[-3:],
-                                goal)
+        state.picture = compose(self.renderer, world, draw_strip(tiles, width),
+                                lines + self.log.messages[-3:], goal)
         self.log.last_picture = state.picture
         if best:
             self.log.best_picture = state.picture

@@ -18,10 +18,13 @@ COLOURS = {  # BGR
 }
 
 
-def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "", scale: float = 1.0
-              ) -> np.ndarray:
-    """``image`` (H, W, 3) uint8 BGR resized by ``scale``, with the record drawn on it."""
-    if scale != 1.0:
+def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "", scale: float = 1.0,
+              resized: bool = False) -> np.ndarray:
+    """``image`` (H, W, 3) uint8 BGR resized by ``scale``, with the record drawn on it
+    (``resized``: the image is already that size; the record's pixels are not)."""
+    if resized:
+        out = image.copy()
+    elif scale != 1.0:
         # a linear resize is ten times cheaper than INTER_AREA; at thumbnail sizes it looks
         # the same
         out = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)

@@ -15,11 +15,14 @@ The angle curves follow the instep-kick kinematics reviewed by Lees, Asai, Ander
 Nunome & Sterzing (2010, J Sports Sci 28:805) and Kellis & Katis (2007, J Sports Sci
 Med 6:154): maximum knee flexion of 90-110 degrees at the end of the backswing, the
 hip then moving from about 30 degrees of extension to flexion while the knee
-extends, reaching 20-40 degrees of flexion at ball contact about 0.1 s later (for a
-full kick) with the ankle plantar-flexed; the support foot 0.2-0.35 m beside the
-ball and a little behind it. The swing's duration is chosen so that the foot's
-contact point (see :data:`CONTACT`) moves at the power's speed at contact (foot
-speed, not joint angles, is what the literature reports across players).
+extends, the ankle plantar-flexed; the support foot 0.2-0.35 m beside the ball and a
+little behind it. The swing's duration is chosen so that the foot's contact point
+(see :data:`CONTACT`) moves at the power's speed at contact (foot speed, not joint
+angles, is what the literature reports across players). The knee's flexion at
+contact is solved so that the contact point passes at :data:`STRIKE_HEIGHT`: about
+84 degrees for the drive and 60 for the pass with this pelvis height, more than the
+20-50 degrees measured in players (whose trunk leans back and whose pelvis rises on
+the kicking side further than these clips').
 
 Legs are placed by inverse kinematics from ankle paths: footholds for the stance
 feet (planted, flat: no sliding), arcs between them for the steps, and for the
@@ -73,7 +76,6 @@ KEY_HZ = 120.0
 """Key rate of the generated clips."""
 
 
-
 @dataclass(frozen=True, eq=False)
 class SoccerClip(Clip):
     """A kick clip: a :class:`Clip` plus where its ball lies and when it is struck.
@@ -81,9 +83,9 @@ class SoccerClip(Clip):
     Attributes:
         ball: (2,) float64, metres, the ball's resting point (its centre is
             ``BALL_RADIUS`` above it).
-        strike: seconds into the clip when the foot's instep point reaches the ball.
+        strike: seconds into the clip when the foot's contact point reaches the ball.
         foot: ``"r"`` or ``"l"``, the kicking foot. kind: ``"drive"`` or ``"pass"``.
-        foot_speed: m/s, the instep point's speed at the strike.
+        foot_speed: m/s, the contact point's speed at the strike.
     """
 
     ball: np.ndarray = None  # type: ignore[assignment]
