@@ -19,12 +19,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import pkgutil
-import platform
 import sys
-import tempfile
 import time
-import traceback
 from pathlib import Path
 
 import app.commands
@@ -32,7 +28,19 @@ from mocap.errors import InputError
 
 
 def _command_modules() -> list[str]:
-    return sorted(m.name for m in pkgutil.iter_modules(app.commands.__path__))
+    """The modules in :mod:`app.commands` (``NAME.py`` or a package; read from the
+    folder, as pkgutil.iter_modules would, without importing pkgutil: ~5 ms of every
+    command's start)."""
+    names = set()
+    for folder in app.commands.__path__:
+        for entry in os.scandir(folder):
+            name, ext = os.path.splitext(entry.name)
+            if ext == ".py" and name.isidentifier() and name != "__init__":
+                names.add(name)
+            elif entry.is_dir() and entry.name.isidentifier() and os.path.isfile(
+                    os.path.join(entry.path, "__init__.py")):  # a package
+                names.add(entry.name)
+    return sorted(names)
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
@@ -92,6 +100,10 @@ def write_crash_log(command: str, argv: list[str] | None) -> Path:
     """The current exception's traceback, the command line and the versions, in a new
     file under :func:`crash_dir` (the system's temporary folder if that cannot be
     written); returns its path."""
+    import platform  # (only here: every command's start would pay for them)
+    import tempfile
+    import traceback
+
     stamp = time.strftime("%Y%m%d-%H%M%S")
     text = (f"kickcap {command} internal error at {time.strftime('%Y-%m-%d %H:%M:%S')}\n"
             f"command line: {' '.join(sys.argv if argv is None else ['kickcap', *argv])}\n"

@@ -17,12 +17,13 @@ collisions are off and gets them back only once it is clear of the ball.
 *Dormant* bones (``solver.dormant_bones``): a bone that cannot reach the ball in a
 frame - its whole planned sweep stays farther from the ball than the ball can come in
 that frame, even if another bone kicks it (:func:`may_reach`) - is not driven: it
-sleeps in pybullet (not integrated, so gravity does not move it) and is placed once
-at the frame's end on its pose. So between a frame's steps it is where the frame
-began (it cannot touch the ball there either); at every frame's end, what
+sleeps in pybullet (not integrated, so gravity does not move it), its body parked far
+from the pitch, and takes its pose at each frame's end only in the avatar's books
+(:meth:`Avatar.end_frame`). So between a frame's steps it is where the frame began
+(it cannot touch the ball there either); at every frame's end, what
 :meth:`Avatar.states` and a renderer see is the same as when every bone is driven. A
-bone that wakes is on its plan (it was placed at the previous frame's end pose), so
-it is driven from there as if it had been driven all along. Untracked bones and bones
+bone that wakes is placed on the previous frame's end pose, its plan's start, so it
+is driven from there as if it had been driven all along. Untracked bones and bones
 waiting with their collisions off sleep too. With every bone dormant and the ball at
 rest :class:`physics.world.World` skips the pybullet step altogether.
 """
@@ -38,7 +39,7 @@ from mocap.model import JOINTS, Body, J
 from physics import skeleton
 from physics.bullet import pb
 from physics.config import PhysicsConfig
-from physics.skeleton import cross
+from physics.skeleton import cross, dot3, norm3
 
 GROUP_BALL, GROUP_STATIC, GROUP_AVATAR = 1, 2, 4
 
@@ -86,8 +87,8 @@ def z_axis(q: np.ndarray) -> np.ndarray:
 def rotation_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(..., 3) unit a, b -> (..., 3) the shortest rotation taking a to b (axis * radians)."""
     c = cross(a, b)
-    s = np.linalg.norm(c, axis=-1, keepdims=True)
-    theta = np.arctan2(s, np.sum(a * b, axis=-1, keepdims=True))
+    s = norm3(c)[..., None]
+    theta = np.arctan2(s, dot3(a, b)[..., None])
     with np.errstate(invalid="ignore", divide="ignore"):
         rv = np.where(s > 1e-12, c / s * theta, 0.0)
     return rv
@@ -96,13 +97,12 @@ def rotation_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def segment_point_distance(centre, axis, half, point) -> np.ndarray:
     """(..., B) distance from ``point`` (3,) to each capsule's axis segment, metres
     (centre, axis (..., B, 3), half (B,))."""
-    t = np.minimum(np.maximum(np.sum((point - centre) * axis, axis=-1), -half), half)
-    r = centre + t[..., None] * axis - point
-    return np.sqrt(np.sum(r * r, axis=-1))
+    t = np.minimum(np.maximum(dot3(point - centre, axis), -half), half)
+    return norm3(centre + t[..., None] * axis - point)
 
 
 def _clip_norm(v: np.ndarray, limit: np.ndarray | float) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = norm3(v)[..., None]
     limit = np.asarray(limit, dtype=np.float64).reshape(-1, 1) if np.ndim(limit) else limit
     scale = np.minimum(1.0, limit / np.maximum(n, 1e-12))
     return v * scale
@@ -151,6 +151,7 @@ class BodyShape:
     needs: np.ndarray  # (B, 14) bool
     substeps: int
     dt: float  # one physics step, seconds
+    max_travel: float  # metres a bone may move in one step (avatar.max_bone_speed * dt)
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,9 @@ class FrameGeometry:
         end_quat: (F, B, 4) xyzw, the capsules' orientation at the frame's end.
         velocity, omega: (F, n, B, 3) m/s and rad/s, each step's feed-forward (the
             centre's move and the turn over one step, dt seconds).
+        fast: (F, B) bool, valid but a step's travel is over ``max_travel`` (a
+            tracking glitch). follow: (F, B) bool, valid and not fast: the bone is
+            tracked over the frame.
     """
 
     centre: np.ndarray
@@ -183,13 +187,16 @@ class FrameGeometry:
     end_quat: np.ndarray
     velocity: np.ndarray
     omega: np.ndarray
+    fast: np.ndarray
+    follow: np.ndarray
 
     def frame(self, f: int) -> FrameGeometry:
         """Frame ``f`` alone (F = 1)."""
         s = slice(f, f + 1)
         return FrameGeometry(self.centre[s], self.axis[s], self.turn[s], self.valid[s],
                              self.step_travel[s], self.travel[s], self.sweep[s],
-                             self.end_quat[s], self.velocity[s], self.omega[s])
+                             self.end_quat[s], self.velocity[s], self.omega[s], self.fast[s],
+                             self.follow[s])
 
 
 def frame_geometry(p0: np.ndarray, p1: np.ndarray, shape: BodyShape) -> FrameGeometry:
@@ -203,14 +210,16 @@ def frame_geometry(p0: np.ndarray, p1: np.ndarray, shape: BodyShape) -> FrameGeo
     valid = ~np.any(shape.needs & ~known[:, None, :], axis=-1)
     valid &= np.all(np.isfinite(c), axis=(1, 3)) & np.all(np.isfinite(d), axis=(1, 3))
     rv = rotation_vector(d[:, :-1], d[:, 1:])  # (F, n, B, 3)
-    step = np.linalg.norm(np.diff(c, axis=1), axis=-1)  # (F, n, B)
-    tip = step + np.linalg.norm(rv, axis=-1) * (shape.half + shape.radius)
+    step = norm3(np.diff(c, axis=1))  # (F, n, B)
+    tip = step + norm3(rv) * (shape.half + shape.radius)
     step_travel = np.where(valid[:, None, :], tip, 0.0)
     travel = np.nanmax(step_travel, axis=1)
     with np.errstate(invalid="ignore"):
         end_quat = quat_from_z(d[:, -1])
+    fast = valid & (travel > shape.max_travel)
     return FrameGeometry(c, d, rv, valid, step_travel, travel, step_travel.sum(axis=1),
-                         end_quat, np.diff(c, axis=1) / shape.dt, rv / shape.dt)
+                         end_quat, np.diff(c, axis=1) / shape.dt, rv / shape.dt, fast,
+                         valid & ~fast)
 
 
 class Avatar:
@@ -246,6 +255,7 @@ class Avatar:
             bid = pb.createMultiBody(
                 baseMass=av.bone_mass, baseCollisionShapeIndex=shape,
                 basePosition=[0.0, -50.0 - 2.0 * i, 5.0],  # parked far away until posed
+                # (the same place as _park_at)
                 useMaximalCoordinates=True, physicsClientId=client,
             )
             pb.changeDynamics(
@@ -262,6 +272,10 @@ class Avatar:
             pb.setCollisionFilterPair(bid, ball_id, -1, -1, 0, physicsClientId=client)
             self.ids.append(bid)
         self.bone_of = {bid: i for i, bid in enumerate(self.ids)}
+        self._park_at = [[0.0, -50.0 - 2.0 * i, 5.0] for i in range(B)]  # far from the pitch
+        self._parked = np.zeros(B, dtype=bool)  # parked there, its pose held (end_frame)
+        self._held_centre = np.zeros((B, 3))  # (B, 3) metres, a parked bone's pose
+        self._held_quat = np.tile([0.0, 0.0, 0.0, 1.0], (B, 1))  # (B, 4) xyzw
         self.tracked = np.zeros(B, dtype=bool)
         self.colliding = np.zeros(B, dtype=bool)
         self.posed = np.zeros(B, dtype=bool)
@@ -271,7 +285,14 @@ class Avatar:
         self.frames = 0
         self._prev: np.ndarray | None = None
         self._shape = BodyShape(body, config.avatar.ankle_from_heel, self.radius, self.half,
-                                self.length, self.needs, self.substeps, self.dt)
+                                self.length, self.needs, self.substeps, self.dt,
+                                config.avatar.max_bone_speed * self.dt)
+        self._frame_dt = self.substeps * self.dt
+        # metres the ball can fall in a frame (see begin_frame)
+        self._fall = 0.5 * abs(self.gravity_dt[2]) / self.dt * self._frame_dt**2
+        self._at: tuple | None = None  # (chunk, frame in it) of this frame, if announced
+        self._ball_key = b""  # the ball position (bytes) the last frame began with
+        self._gap_memo = None  # (chunk, ball key, first frame, (F', B) gaps), see _start_gaps
         self._ahead: np.ndarray | None = None  # announced poses (preplan)
         self._ahead_next = 0
         self._chunk = None  # (first frame, FrameGeometry, start poses)
@@ -280,7 +301,7 @@ class Avatar:
         self._geom: FrameGeometry | None = None
         self._ends: tuple[np.ndarray, np.ndarray] | None = None  # this frame's two poses
         self._near = np.zeros(B, dtype=bool)  # colliding bones that may reach the ball
-        self._any_near = False
+        self.any_near = False
         self._slack: list[float] | None = None  # per step, see _split_bound
         self._ball0 = [0.0, 0.0, 0.0]
         # Driven this frame (all of them unless solver.dormant_bones); the rest sleep.
@@ -304,7 +325,7 @@ class Avatar:
         """
         self._ahead = np.asarray(positions, dtype=np.float64).reshape(-1, len(JOINTS), 3)
         self._ahead_next = 0
-        self._chunk = None
+        self._chunk = self._at = None
 
     def begin_frame(self, positions: np.ndarray, ball_position: np.ndarray,
                     ball_speed: float = 0.0) -> None:
@@ -322,48 +343,72 @@ class Avatar:
         self._ends = (p0, p1)
         g = self._geometry(p0, p1)
         c, d, rv = g.centre[0], g.axis[0], g.turn[0]
-        valid = g.valid[0].copy()
-        fast = valid & (g.travel[0] > self.cfg.avatar.max_bone_speed * self.dt)
-        for i in np.flatnonzero(fast):
-            self.glitches.append((self.frames, self.names[i]))
-        valid &= ~fast
-        for i in np.flatnonzero(valid & ~self.tracked):  # tracked again: placed, no collisions
-            if self.colliding[i]:
+        fast = g.fast[0]
+        if fast.any():
+            for i in np.flatnonzero(fast):
+                self.glitches.append((self.frames, self.names[i]))
+        valid = g.follow[0]
+        if valid.tobytes() != self.tracked.tobytes():  # (most frames: the same bones)
+            for i in np.flatnonzero(valid & ~self.tracked):  # tracked again: placed, no
+                if self.colliding[i]:  # collisions
+                    self._set_colliding(i, False)
+                pb.resetBasePositionAndOrientation(
+                    self.ids[i], c[0, i].tolist(), quat_from_z(d[0, i]).tolist(),
+                    physicsClientId=self.client,
+                )
+                self.posed[i] = True
+                self._parked[i] = False
+            for i in np.flatnonzero(~valid & self.colliding):
                 self._set_colliding(i, False)
-            pb.resetBasePositionAndOrientation(
-                self.ids[i], c[0, i].tolist(), quat_from_z(d[0, i]).tolist(),
-                physicsClientId=self.client,
-            )
-            self.posed[i] = True
-        for i in np.flatnonzero(~valid & self.colliding):
-            self._set_colliding(i, False)
         self.tracked = valid
         want = valid & ~self.colliding
-        if np.any(want):
+        if want.any():
             clear = self.clear_of(ball_position, c[0], d[0])
             for i in np.flatnonzero(want & clear):
                 self._set_colliding(i, True)
         self._geom = g
         # Which colliding bones could reach the ball in this frame: their whole travel,
         # the ball's (and a fall under gravity), with a margin of one contact step.
-        frame_dt = self.substeps * self.dt
-        fall = 0.5 * abs(self.gravity_dt[2]) / self.dt * frame_dt**2
+        frame_dt, fall = self._frame_dt, self._fall
         sweep = g.sweep[0]
-        gap = self._gaps(ball_position, c[0], d[0])
+        gap = self._start_gaps(ball_position, c[0], d[0])
         margin = self.cfg.solver.contact_travel
+        # (may_reach's first test: most frames no bone passes it, and the answer is no)
+        near = self.colliding & (gap < sweep + ball_speed * frame_dt + fall + margin)
         if self.dormant:
-            driven = may_reach(gap, sweep, g.travel[0] / self.dt, self.colliding, ball_speed,
-                               frame_dt, fall, margin)
-            if not np.array_equal(driven, self.driven):
-                self._set_driven(driven)
-            self._near = driven
-        else:
-            reach = sweep + ball_speed * frame_dt + fall + margin
-            self._near = self.colliding & (gap < reach)
-        self._any_near = bool(self._near.any())
+            if near.any():
+                near = may_reach(gap, sweep, g.travel[0] / self.dt, self.colliding,
+                                 ball_speed, frame_dt, fall, margin)
+            if (self.any_driven or near.any()) and not np.array_equal(near, self.driven):
+                self._set_driven(near)
+        self._near = near
+        self.any_near = bool(self._near.any())
         self._split_bound(ball_position)
         self._plan(c, d, rv)
         self.frames += 1
+
+    def _start_gaps(self, ball_position: np.ndarray, c0: np.ndarray, d0: np.ndarray
+                    ) -> np.ndarray:
+        """(B,) :meth:`_gaps` at the frame's start. A ball that begins two frames in a
+        row at the same place (at rest: its steps are skipped) most likely stays there,
+        so its gaps to the rest of the announced chunk's frames are computed at once
+        (the same numbers, element by element)."""
+        ball = np.asarray(ball_position, dtype=np.float64)
+        key, last = ball.tobytes(), self._ball_key
+        self._ball_key = key
+        at = self._at
+        if at is None:
+            return self._gaps(ball, c0, d0)
+        ch, f = at
+        memo = self._gap_memo
+        if memo is not None and memo[0] is ch and memo[1] == key and memo[2] <= f:
+            return memo[3][f - memo[2]]
+        if key != last:
+            return self._gaps(ball, c0, d0)
+        geo = ch[1]
+        gaps = self._gaps(ball, geo.centre[f:, 0], geo.axis[f:, 0])
+        self._gap_memo = (ch, key, f, gaps)
+        return gaps[0]
 
     def _split_bound(self, ball_position: np.ndarray) -> None:
         """For :meth:`splits`: per step, the least of (gap to the ball where it is now
@@ -371,7 +416,7 @@ class Avatar:
         cannot be closer than that minus ``m`` (the triangle inequality), so most steps
         need no distances computed."""
         self._ball0 = np.asarray(ball_position, dtype=np.float64).tolist()
-        if not self._any_near:
+        if not self.any_near:
             self._slack = None
             return
         g, near = self._geom, np.flatnonzero(self._near)
@@ -382,6 +427,7 @@ class Avatar:
     def _set_driven(self, driven: np.ndarray) -> None:
         """Wake the bones driven this frame, put the others to sleep (dormant bones)."""
         cl = self.client
+        self._unpark(driven)
         for i in np.flatnonzero(driven & self._asleep):
             pb.changeDynamics(self.ids[i], -1, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
                               physicsClientId=cl)
@@ -402,7 +448,7 @@ class Avatar:
         ahead = self._ahead
         # (bytes: the same numbers, NaN included; anything else is planned alone)
         if ahead is None or j >= len(ahead) or ahead[j].tobytes() != p1.tobytes():
-            self._ahead = self._chunk = None
+            self._ahead = self._chunk = self._at = None
             return frame_geometry(p0[None], p1[None], self._shape)
         ch = self._chunk
         if ch is None or not (ch[0] <= j < ch[0] + len(ch[1].valid)) or (
@@ -411,6 +457,7 @@ class Avatar:
             starts = np.concatenate([p0[None], ahead[j:stop - 1]])
             ch = self._chunk = (j, frame_geometry(starts, ahead[j:stop], self._shape), starts)
         self._ahead_next = j + 1
+        self._at = (ch, j - ch[0])
         return ch[1].frame(j - ch[0])
 
     def _plan(self, c: np.ndarray, d: np.ndarray, rv: np.ndarray) -> None:
@@ -458,19 +505,35 @@ class Avatar:
         self.velocity, self.omega = v[0], w[0]
 
     def end_frame(self) -> None:
-        """After the frame's last physics step: place every dormant tracked bone on its
-        pose at the frame's end (untracked ones stay where they stopped)."""
+        """After the frame's last physics step: put every dormant tracked bone on its
+        pose at the frame's end (untracked ones stay where they stopped). The pose is
+        kept here, and the pybullet body parked far away (its first dormant frame only:
+        a body is not moved frame after frame to where nothing touches it); it is
+        placed on that pose when it is next driven (:meth:`_set_driven`). Reading the
+        bones (:meth:`states`) gives the pose either way."""
         if not self.dormant:
             return
         g = self._geom
-        place = np.flatnonzero(self._asleep & self.tracked)
-        if len(place) == 0:
+        place = self._asleep & self.tracked
+        if not place.any():
             return
+        self._held_centre[place] = g.centre[0, -1, place]
+        self._held_quat[place] = g.end_quat[0, place]
+        park = np.flatnonzero(place & ~self._parked)
+        if len(park):
+            cl = self.client
+            for i in park.tolist():
+                pb.resetBasePositionAndOrientation(self.ids[i], self._park_at[i], [0, 0, 0, 1],
+                                                   physicsClientId=cl)
+            self._parked[park] = True
+
+    def _unpark(self, bones: np.ndarray) -> None:
+        """Place the parked bones among ``bones`` ((B,) bool) on their held pose."""
         cl = self.client
-        centre = g.centre[0, -1, place].tolist()
-        quat = g.end_quat[0, place].tolist()
-        for i, ci, qi in zip(place.tolist(), centre, quat, strict=True):
-            pb.resetBasePositionAndOrientation(self.ids[i], ci, qi, physicsClientId=cl)
+        for i in np.flatnonzero(bones & self._parked).tolist():
+            pb.resetBasePositionAndOrientation(self.ids[i], self._held_centre[i].tolist(),
+                                               self._held_quat[i].tolist(), physicsClientId=cl)
+            self._parked[i] = False
 
     def wake(self, j: int) -> None:
         """Drive every dormant tracked bone for the rest of the frame from step ``j``
@@ -487,6 +550,7 @@ class Avatar:
             pb.resetBasePositionAndOrientation(
                 self.ids[i], g.centre[0, j, i].tolist(), quat_from_z(g.axis[0, j, i]).tolist(),
                 physicsClientId=cl)
+        self._parked[wake] = False
         v, w = self._v.copy(), self._w.copy()
         v[:, wake], w[:, wake] = self._plan_v[:, wake], self._plan_w[:, wake]
         self._set_driven(self.driven | wake)
@@ -507,7 +571,7 @@ class Avatar:
         the gap between them) is split until neither moves more than
         ``solver.contact_travel`` in one pybullet step. 1 when no bone is near.
         """
-        if not self._any_near:
+        if not self.any_near:
             return 1
         slack = self._slack
         if slack is not None:
@@ -596,9 +660,12 @@ class Avatar:
 
     def point_velocity(self, i: int, point: np.ndarray) -> np.ndarray:
         """(3,) commanded velocity of bone ``i`` at world ``point``, m/s."""
-        centre = np.asarray(
-            pb.getBasePositionAndOrientation(self.ids[i], physicsClientId=self.client)[0]
-        )
+        if self._parked[i]:
+            centre = self._held_centre[i].copy()
+        else:
+            centre = np.asarray(
+                pb.getBasePositionAndOrientation(self.ids[i], physicsClientId=self.client)[0]
+            )
         return self.velocity[i] + np.cross(self.omega[i], np.asarray(point) - centre)
 
     def clear_of(self, ball_position, centre=None, axis=None) -> np.ndarray:
@@ -623,7 +690,7 @@ class Avatar:
         self._near = self.colliding.copy()  # the ball moved: every step is checked
         if self.dormant:
             self._near &= self.driven
-        self._any_near = bool(self._near.any())
+        self.any_near = bool(self._near.any())
         self._slack = None
 
     def states(self) -> BoneStates:
@@ -631,7 +698,11 @@ class Avatar:
         cl = self.client
         states = [pb.getBasePositionAndOrientation(b, physicsClientId=cl) for b in self.ids]
         centre = np.array([s[0] for s in states])
-        axis = z_axis(np.array([s[1] for s in states]))
+        quat = np.array([s[1] for s in states])
+        parked = self._parked
+        centre[parked] = self._held_centre[parked]
+        quat[parked] = self._held_quat[parked]
+        axis = z_axis(quat)
         centre[~self.posed] = np.nan
         axis[~self.posed] = np.nan
         return BoneStates(

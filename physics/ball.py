@@ -54,13 +54,14 @@ def air_velocity_change(velocity: np.ndarray, spin: np.ndarray, cfg: BallConfig,
     Returns:
         (3,) m/s to add to the velocity.
     """
-    return np.array(air_dv(velocity, spin, cfg, dt, lift))
+    v = np.asarray(velocity, dtype=np.float64).tolist()
+    return np.array(air_dv(v, np.asarray(spin, dtype=np.float64).tolist(), cfg, dt, lift))
 
 
 def air_dv(velocity, spin, cfg: BallConfig, dt: float, lift: bool = True) -> list[float]:
-    """:func:`air_velocity_change` as a list of three floats (the world's loop calls it
-    every step the ball moves)."""
-    vx, vy, vz = (float(c) for c in velocity)
+    """:func:`air_velocity_change` as a list of three floats, from (3,) lists of floats
+    (the world's loop calls it every step the ball moves)."""
+    vx, vy, vz = velocity
     speed = math.sqrt(vx * vx + vy * vy + vz * vz)
     if speed < 1e-9:
         return [0.0, 0.0, 0.0]
@@ -68,7 +69,7 @@ def air_dv(velocity, spin, cfg: BallConfig, dt: float, lift: bool = True) -> lis
     k = -q * cfg.drag_coefficient * speed * dt
     dv = [k * vx, k * vy, k * vz]
     if lift and cfg.lift_slope > 0:
-        wx, wy, wz = (float(c) for c in spin)
+        wx, wy, wz = spin
         cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # spin x v
         n = math.sqrt(cx * cx + cy * cy + cz * cz)
         if n > 1e-9:
@@ -104,4 +105,8 @@ def create_ball(client: int, cfg: BallConfig, position, group: int, mask: int) -
 def read_ball(client: int, bid: int) -> BallState:
     pos, orn = pb.getBasePositionAndOrientation(bid, physicsClientId=client)
     vel, spin = pb.getBaseVelocity(bid, physicsClientId=client)
-    return BallState(np.array(pos), np.array(orn), np.array(vel), np.array(spin))
+    a = np.array(pos + orn + vel + spin)  # one array, four views (it runs every step)
+    state = BallState(a[0:3], a[3:7], a[7:10], a[10:13])
+    # (the cached speed, from the same floats: what BallState.speed computes)
+    state.__dict__["speed"] = math.sqrt(vel[0] ** 2 + vel[1] ** 2 + vel[2] ** 2)
+    return state

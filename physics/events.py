@@ -86,7 +86,10 @@ class KickDetector(Hook):
 
     def after_substep(self, world: World, k: int) -> None:
         av = world.avatar
-        touching = [c for c in world.contacts if c.body in av.bone_of and c.normal_force > 0.0]
+        bones = av.bone_of
+        touching = [c for c in world.contacts if c.body in bones and c.normal_force > 0.0]
+        if not touching and self._open is None:  # (most steps: nothing to do)
+            return
         cfg = world.config.events
         n = world.config.time.substeps
         if touching:
@@ -125,12 +128,20 @@ class OutcomeDetector(Hook):
 
     def __init__(self) -> None:
         self._checked = None  # the ball state last found in play (a skipped step keeps it)
+        self._inside = None  # (x, y_low, y_high): a ball within is neither in goal nor out
 
     def after_substep(self, world: World, k: int) -> None:
         if not world.ball_in_play:
             return
         b = world.ball
         if b is self._checked:
+            return
+        if self._inside is None:
+            self._inside = _in_play_box(world)
+        x, y, _ = b.position.tolist()
+        xmax, ylow, yhigh = self._inside
+        if abs(x) <= xmax and ylow <= y <= yhigh:  # what the two tests below would find
+            self._checked = b
             return
         if pitch.ball_in_goal(b.position, world.goal, world.config.ball.radius):
             world.ball_in_play = False
@@ -142,3 +153,14 @@ class OutcomeDetector(Hook):
             world.emit(Event("out", world.t, {"line": line, "position": b.position.tolist()}))
             return
         self._checked = b
+
+
+def _in_play_box(world: World) -> tuple[float, float, float]:
+    """(|x| at most, y at least, y at most) metres: a ball centre within is not over any
+    line, by the same sums as :func:`physics.pitch.ball_in_goal` (which needs ``y``
+    beyond the goal line) and :func:`physics.pitch.out_of_play`."""
+    cfg, goal = world.config, world.goal
+    r = cfg.ball.radius
+    goal_front = goal.line_y + goal.post_radius + r
+    out_front = cfg.goal.line_y + cfg.goal.post_radius + r
+    return cfg.pitch.touchline_x + r, cfg.pitch.halfway_y - r, min(goal_front, out_front)

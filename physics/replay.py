@@ -47,26 +47,32 @@ def resample(recording: Recording, frame_dt: float) -> tuple[list[Pose], bool]:
     pos = recording.positions
     t0 = times[0]
     n = int(np.floor((times[-1] - t0 + _SAME_T) / frame_dt)) + 1
+    tks = t0 + np.arange(n) * frame_dt  # (the same sums as t0 + k * frame_dt)
+    below = np.clip(np.searchsorted(times, tks, side="right") - 1, 0, len(times) - 1).tolist()
+    known_at = np.all(np.isfinite(pos), axis=2)  # (F, 14) of the recorded frames
+    t_rec = times.tolist()
     out: list[Pose] = []
     source: list[int] = []  # the recorded frame each output pose is, -1 if made
-    for k in range(n):
-        tk = t0 + k * frame_dt
-        i = int(np.clip(np.searchsorted(times, tk, side="right") - 1, 0, len(times) - 1))
-        if abs(times[i] - tk) < _SAME_T:
+    for k, i in enumerate(below):
+        tk = tks[k]
+        tkf = float(tk)
+        if abs(t_rec[i] - tkf) < _SAME_T:
             src = i
-        elif i + 1 < len(times) and abs(times[i + 1] - tk) < _SAME_T:
+        elif i + 1 < len(t_rec) and abs(t_rec[i + 1] - tkf) < _SAME_T:
             src = i + 1
         else:
             src = -1
         if src >= 0:
-            p = pos[src]
-        elif times[i + 1] - times[i] > MAX_GAP_S:
-            p = np.full((len(JOINTS), 3), np.nan)
+            p, known = pos[src], known_at[src]
         else:
-            gap = times[i + 1] - times[i]
-            p = skeleton.interpolate(pos[i], pos[i + 1], np.array([(tk - times[i]) / gap]))[0]
+            if times[i + 1] - times[i] > MAX_GAP_S:
+                p = np.full((len(JOINTS), 3), np.nan)
+            else:
+                gap = times[i + 1] - times[i]
+                p = skeleton.interpolate(pos[i], pos[i + 1],
+                                         np.array([(tk - times[i]) / gap]))[0]
+            known = np.all(np.isfinite(p), axis=1)
         source.append(src)
-        known = np.all(np.isfinite(p), axis=1)
         out.append(Pose(p.copy(), known.astype(np.float64), t=tk, frame=k))
     changed = source != list(range(len(times)))
     return out, changed
@@ -74,7 +80,7 @@ def resample(recording: Recording, frame_dt: float) -> tuple[list[Pose], bool]:
 
 def unknown_runs(poses: Sequence[Pose]) -> list[tuple[str, int, int]]:
     """(landmark, first frame, last frame) for every run of frames it is unknown in."""
-    known = np.array([p.known for p in poses])  # (F, 14)
+    known = np.all(np.isfinite(np.array([p.positions for p in poses])), axis=2)  # (F, 14)
     runs = []
     for j, name in enumerate(JOINTS):
         col = ~known[:, j]

@@ -144,8 +144,22 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(..., 3), (..., 3) -> (...) dot products: ``np.sum(a * b, axis=-1)``'s numbers
+    (numpy adds three terms left to right), without a reduction's cost over so short
+    an axis (some ten times the three products and two sums, on the planner's arrays)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def norm3(v: np.ndarray) -> np.ndarray:
+    """(..., 3) -> (...) lengths: ``np.linalg.norm(v, axis=-1)``'s numbers (see
+    :func:`dot3`)."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.sqrt(x * x + y * y + z * z)
+
+
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = norm3(v)[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
         return v / n, n[..., 0]
 
@@ -166,15 +180,15 @@ def knee_hinges(hip: np.ndarray, knee: np.ndarray, toe: np.ndarray, right: np.nd
     thigh = _unit(knee - hip)[0]
     line = _unit(toe - knee)[0]
     c = np.nan_to_num(cross(thigh, line))  # |c| = sine of the knee-toe line's angle off the thigh
-    sine = np.linalg.norm(c, axis=-1, keepdims=True)
-    sign = np.where(np.sum(c * r, axis=-1, keepdims=True) < 0.0, -1.0, 1.0)
+    sine = norm3(c)[..., None]
+    sign = np.where(dot3(c, r)[..., None] < 0.0, -1.0, 1.0)
     w = np.clip((sine - 0.05) / 0.1, 0.0, 1.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         plane = np.where(sine > 1e-12, sign * c / sine, 0.0)
     h = w * plane + (1.0 - w) * r
-    n = np.linalg.norm(h, axis=-1, keepdims=True)
+    n = norm3(h)[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where((n > 1e-9) & (np.linalg.norm(r, axis=-1, keepdims=True) > 0.5),
+        return np.where((n > 1e-9) & (norm3(r)[..., None] > 0.5),
                         h / n, 0.0)
 
 
@@ -206,13 +220,13 @@ def ankles(knee: np.ndarray, toe: np.ndarray, right: np.ndarray, hip: np.ndarray
     h = np.where(straight, 0.0, h)
     def perp(v):
         v = np.nan_to_num(np.broadcast_to(v, u.shape))
-        return v - np.sum(v * u, axis=-1, keepdims=True) * u
+        return v - dot3(v, u)[..., None] * u
 
     n = -cross(knee_hinges(hip, knee, toe, right), u)
     fallbacks = (lambda: perp(hip - knee), lambda: perp(np.array([0.0, 0.0, 1.0])),
                  lambda: cross(u, np.broadcast_to(np.array([1.0, 0.0, 0.0]), u.shape)))
     for fallback in fallbacks:
-        weak = np.linalg.norm(n, axis=-1) < 0.05
+        weak = norm3(n) < 0.05
         if np.any(weak):  # (made only when needed: this runs for every sub-step pose)
             n = np.where(weak[..., None], fallback(), n)
     n_unit = _unit(n)[0]
@@ -277,19 +291,25 @@ def _slerp(v0: np.ndarray, v1: np.ndarray, s: np.ndarray) -> np.ndarray:
     """
     u0, l0 = _unit(v0)
     u1, l1 = _unit(v1)
-    cos = np.clip(np.sum(u0 * u1, axis=-1), -1.0, 1.0)
+    cos = np.clip(dot3(u0, u1), -1.0, 1.0)
     theta = np.arccos(cos)[..., None, :]  # (..., 1, N)
     ok = (theta > 1e-6) & (theta < np.pi - 0.05)
     st = np.where(ok, np.sin(theta), 1.0)
     ss = s[:, None]  # (S, 1)
-    w0 = np.where(ok, np.sin((1.0 - ss) * theta) / st, 1.0 - ss)  # (..., S, N)
-    w1 = np.where(ok, np.sin(ss * theta) / st, ss)
-    u0, u1, v0, v1 = (x[..., None, :, :] for x in (u0, u1, v0, v1))
-    direction = w0[..., None] * u0 + w1[..., None] * u1
+    w0 = np.sin((1.0 - ss) * theta) / st  # (..., S, N); where not ok, replaced below
+    w1 = np.sin(ss * theta) / st
+    direction = w0[..., None] * u0[..., None, :, :] + w1[..., None] * u1[..., None, :, :]
     length = (1.0 - ss) * l0[..., None, :] + ss * l1[..., None, :]
-    slerped = direction * length[..., None]
-    lerped = (1.0 - ss[..., None]) * v0 + ss[..., None] * v1
-    return np.where(ok[..., None], slerped, lerped)
+    out = direction * length[..., None]
+    bad = np.nonzero(~ok[..., 0, :])  # the lerp there, computed for those pairs alone
+    if len(bad[0]):
+        a, b = v0[bad][:, None, :], v1[bad][:, None, :]  # (K, 1, 3)
+        lerp = (1.0 - ss[None]) * a + ss[None] * b  # (K, S, 3)
+        if len(bad) == 1:  # no leading axes: out[:, bad] is (S, K, 3)
+            out[:, bad[0]] = lerp.swapaxes(0, 1)
+        else:  # (the leading axes' indices and N's are split by S's slice: (K, S, 3))
+            out[(*bad[:-1], slice(None), bad[-1])] = lerp
+    return out
 
 
 def _shortest_rotation(v0: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -297,7 +317,7 @@ def _shortest_rotation(v0: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.n
     shortest rotation from v0's direction to v1's; angle 0 where it is undefined (the
     two nearly coincide, nearly oppose, or one is unknown), as in :func:`_slerp`."""
     u0, u1 = _unit(v0)[0], _unit(v1)[0]
-    theta = np.arccos(np.clip(np.sum(u0 * u1, axis=-1), -1.0, 1.0))
+    theta = np.arccos(np.clip(dot3(u0, u1), -1.0, 1.0))
     k, n = _unit(cross(u0, u1))
     ok = (theta > 1e-6) & (theta < np.pi - 0.05) & (n > 1e-12)
     return np.where(ok[..., None], k, 0.0), np.where(ok, theta, 0.0)
@@ -306,7 +326,7 @@ def _shortest_rotation(v0: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.n
 def _rotate(v: np.ndarray, k: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rodrigues: (..., 3) vectors turned about unit axes k (..., 3) by angle (...)."""
     c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
-    return v * c + cross(k, v) * s + k * (np.sum(k * v, axis=-1, keepdims=True) * (1.0 - c))
+    return v * c + cross(k, v) * s + k * (dot3(k, v)[..., None] * (1.0 - c))
 
 
 def interpolate(p0: np.ndarray, p1: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -344,8 +364,10 @@ def interpolate(p0: np.ndarray, p1: np.ndarray, s: np.ndarray) -> np.ndarray:
     k, a = axis[..., _CARRY, :], angle[..., _CARRY]  # each row's parent's turn
     off = _slerp(v0, _rotate(v1, k, -a), s)  # (..., S, 13, 3) the residual
     off = _rotate(off, k[..., None, :, :], s[:, None] * a[..., None, :])
+    every = bool(ok.all())  # (usually: nothing to keep of the lerp below the torso)
     for rows in _LEVEL_ROWS:
         idx, par = _CHILD[rows], _PARENT_OF[rows]
         hier = out[..., par, :] + off[..., rows, :]
-        out[..., idx, :] = np.where(ok[..., rows, None], hier, out[..., idx, :])
+        out[..., idx, :] = hier if every else np.where(ok[..., rows, None], hier,
+                                                       out[..., idx, :])
     return out

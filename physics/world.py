@@ -48,9 +48,8 @@ from physics.pitch import GoalGeometry, build_static
 from physics.rules import ResetRules
 
 
-@dataclass(frozen=True)
 class Contact:
-    """A contact of the ball with another body after a physics step.
+    """A contact of the ball with another body after a physics step (not to be changed).
 
     Attributes:
         body: the other body's pybullet id. normal_force: newtons (0 for a contact
@@ -58,13 +57,30 @@ class Contact:
         normal: (3,) unit, from the other body towards the ball. at: when, as the
         fraction of the physics step (1: its end; less in a step split near the ball,
         :meth:`physics.avatar.Avatar.splits`).
+
+    (A plain slotted class: the loop makes one or two every step, and most are only
+    asked for ``body`` and ``normal_force``; ``position`` and ``normal`` are made into
+    arrays when read.)
     """
 
-    body: int
-    normal_force: float
-    position: np.ndarray
-    normal: np.ndarray
-    at: float = 1.0
+    __slots__ = ("_normal", "_position", "at", "body", "normal_force")
+
+    def __init__(self, body: int, normal_force: float, position: Sequence[float],
+                 normal: Sequence[float], at: float = 1.0) -> None:
+        self.body, self.normal_force, self.at = body, normal_force, at
+        self._position, self._normal = position, normal
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array(self._position, dtype=np.float64)
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.array(self._normal, dtype=np.float64)
+
+    def __repr__(self) -> str:
+        return (f"Contact(body={self.body}, normal_force={self.normal_force}, "
+                f"position={list(self._position)}, normal={list(self._normal)}, at={self.at})")
 
 
 @dataclass(frozen=True)
@@ -148,6 +164,7 @@ class World:
         self.contacts: list[Contact] = []
         self._events: list[Event] = []
         self._ground = self.parts["ground"][0]
+        self._airborne_z = cfg.ball.radius + cfg.events.airborne_height  # ball centre, m
 
     # --- the loop -----------------------------------------------------------------
 
@@ -177,22 +194,24 @@ class World:
         for k in range(n):
             quiet = self._resting and not av.any_driven  # nothing can move: not stepped
             if not quiet:
-                split = av.splits(k, self.ball.position, self.ball.speed)
-                av.drive(k, split)
+                split = av.splits(k, self.ball.position, self.ball.speed) if av.any_near else 1
+                if av.any_driven:  # (else every commanded velocity is zero already)
+                    av.drive(k, split)
                 if not self._resting:
                     self._apply_air()
-            for f in before:
-                f(self, k)
-            if quiet and not (self._resting and not av.any_driven):  # a hook woke it
-                quiet = False
-                split = av.splits(k, self.ball.position, self.ball.speed)
-                av.drive(k, split)
+            if before:
+                for f in before:
+                    f(self, k)
+                if quiet and not (self._resting and not av.any_driven):  # a hook woke it
+                    quiet = False
+                    split = av.splits(k, self.ball.position, self.ball.speed)
+                    av.drive(k, split)
             self.ball_before = self.ball
             if quiet:
                 self.skipped_steps += 1
             elif split == 1:
                 step(cl)
-                self.contacts = [Contact(p[2], p[9], np.array(p[6]), np.array(p[7]))
+                self.contacts = [Contact(p[2], p[9], p[6], p[7])
                                  for p in contact_points(ball_id, physicsClientId=cl)]
                 self.ball = read_ball(cl, ball_id)
                 self._resting = self._at_rest()
@@ -204,7 +223,7 @@ class World:
                         av.drive(k, split)
                     step(cl)
                     self.contacts += [
-                        Contact(p[2], p[9], np.array(p[6]), np.array(p[7]), (j + 1) / split)
+                        Contact(p[2], p[9], p[6], p[7], (j + 1) / split)
                         for p in contact_points(ball_id, physicsClientId=cl)]
                 pb.setPhysicsEngineParameter(fixedTimeStep=dt, physicsClientId=cl)
                 self.split_steps += 1
@@ -227,10 +246,13 @@ class World:
         skipped steps are then the ball's with the static parts."""
         if not self.avatar.dormant or self.ball.speed >= self.config.solver.skip_rest_speed:
             return False
-        if not any(c.body == self._ground for c in self.contacts):
-            return False
-        bones = self.avatar.bone_of
-        return not any(c.body in bones for c in self.contacts)
+        ground, bones = self._ground, self.avatar.bone_of
+        on_ground = False
+        for c in self.contacts:
+            if c.body in bones:
+                return False
+            on_ground = on_ground or c.body == ground
+        return on_ground
 
     def emit(self, event: Event) -> None:
         """Record an event of this frame and tell every hook (``on_event``)."""
@@ -242,7 +264,7 @@ class World:
         b = self.ball
         if b.speed < 1e-6:
             return
-        airborne = b.position[2] > self.config.ball.radius + self.config.events.airborne_height
+        airborne = float(b.position[2]) > self._airborne_z
         v, spin = b.velocity.tolist(), b.spin.tolist()
         dv = air_dv(v, spin, self.config.ball, self.config.time.dt, lift=airborne)
         pb.resetBaseVelocity(self.ball_id, [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]],

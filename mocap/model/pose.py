@@ -16,6 +16,7 @@ import math
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -102,6 +103,9 @@ class Pose:
         n = len(JOINTS)
         if not isinstance(p, list) or len(p) != n:
             raise PoseFormatError(f"{where}: field 'p': expected a list of {n} points or null")
+        fast = _fast_frame(obj, p, c, n)
+        if fast is not None:  # a well-formed frame (anything else is checked below)
+            return fast
         pos = np.full((n, 3), np.nan)
         for i, row in enumerate(p):
             if row is None:
@@ -127,6 +131,44 @@ class Pose:
         if not isinstance(obj["frame"], int) or not isinstance(obj["t"], int | float):
             raise PoseFormatError(f"{where}: fields 'frame' (integer) and 't' (seconds) expected")
         return cls(positions=pos, confidence=conf, t=float(obj["t"]), frame=int(obj["frame"]))
+
+
+_NUMBER_TYPES = frozenset((float, int))
+_NAN_ROW = [math.nan] * 3
+
+
+def _fast_frame(obj: dict, p: list, c, n: int) -> Pose | None:
+    """:meth:`Pose.from_json` for a frame whose every point is null or three finite
+    floats or ints and whose ``c`` is absent or n of them in [0, 1] (what writers
+    write), checked with few Python calls; None for anything else, which
+    ``from_json`` then checks value by value (and names what is wrong)."""
+    frame, t = obj["frame"], obj["t"]
+    if type(frame) is not int or type(t) not in _NUMBER_TYPES:
+        return None
+    given = [row for row in p if row is not None]
+    if not all(type(row) is list and len(row) == 3 for row in given):
+        return None
+    values = list(chain.from_iterable(given))
+    if not set(map(type, values)) <= _NUMBER_TYPES:
+        return None
+    try:
+        if not all(map(math.isfinite, values)):
+            return None
+    except OverflowError:  # an integer too large for a float
+        return None
+    pos = np.array([_NAN_ROW if row is None else row for row in p], dtype=np.float64)
+    if c is None:
+        conf = np.array([0.0 if row is None else 1.0 for row in p])
+    else:
+        if type(c) is not list or len(c) != n or not set(map(type, c)) <= _NUMBER_TYPES:
+            return None
+        try:
+            if not all(0.0 <= v <= 1.0 for v in c):
+                return None
+        except OverflowError:
+            return None
+        conf = np.array(c, dtype=np.float64)
+    return Pose(positions=pos, confidence=conf, t=float(t), frame=frame)
 
 
 def make_header(fps: float, **extra) -> dict:

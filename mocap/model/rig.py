@@ -15,11 +15,26 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from mocap.errors import InputError
 from mocap.model.geometry import closest_point_midpoint, dlt_points, reprojection_rms
+
+
+class _LazyCv2:
+    """OpenCV, imported when a camera first uses it: ``mocap.model`` is also what reads
+    a pose recording or a body file (``kickcap replay``), which needs no OpenCV and
+    should not wait ~50 ms for it. The first attribute read puts the real module in
+    this module's globals, so later calls go straight to it."""
+
+    def __getattr__(self, name: str):
+        import cv2 as module
+
+        globals()["cv2"] = module
+        return getattr(module, name)
+
+
+cv2 = _LazyCv2()
 
 ROLES = ("side", "top")
 RAY_MEMO = 2_000
