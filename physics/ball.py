@@ -106,7 +106,14 @@ def read_ball(client: int, bid: int) -> BallState:
     pos, orn = pb.getBasePositionAndOrientation(bid, physicsClientId=client)
     vel, spin = pb.getBaseVelocity(bid, physicsClientId=client)
     a = np.array(pos + orn + vel + spin)  # one array, four views (it runs every step)
-    state = BallState(a[0:3], a[3:7], a[7:10], a[10:13])
-    # (the cached speed, from the same floats: what BallState.speed computes)
-    state.__dict__["speed"] = math.sqrt(vel[0] ** 2 + vel[1] ** 2 + vel[2] ** 2)
+    # (BallState(...) without the frozen dataclass's __init__, which sets each field
+    # through object.__setattr__; the cached speed from the same floats: what
+    # BallState.speed computes)
+    state = _new(BallState)
+    state.__dict__.update(position=a[0:3], orientation=a[3:7], velocity=a[7:10],
+                          spin=a[10:13],
+                          speed=math.sqrt(vel[0] ** 2 + vel[1] ** 2 + vel[2] ** 2))
     return state
+
+
+_new = object.__new__

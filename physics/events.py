@@ -87,9 +87,14 @@ class KickDetector(Hook):
     def after_substep(self, world: World, k: int) -> None:
         av = world.avatar
         bones = av.bone_of
-        touching = [c for c in world.contacts if c.body in bones and c.normal_force > 0.0]
-        if not touching and self._open is None:  # (most steps: nothing to do)
-            return
+        contacts = world.contacts
+        if self._open is None:  # (most steps: no bone touches the ball, nothing to do)
+            for c in contacts:
+                if c.normal_force > 0.0 and c.body in bones:
+                    break
+            else:
+                return
+        touching = [c for c in contacts if c.body in bones and c.normal_force > 0.0]
         cfg = world.config.events
         n = world.config.time.substeps
         if touching:

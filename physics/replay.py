@@ -140,7 +140,9 @@ class TrajectoryRecorder(Hook):
 
     def after_substep(self, world: World, k: int) -> None:
         b = world.ball
-        self.max_speed = max(self.max_speed, b.speed)
+        speed = b.speed
+        if speed > self.max_speed:  # (what max(self.max_speed, speed) keeps)
+            self.max_speed = speed
         if world.resets != self._resets:  # teleported: the shot is over
             self._resets = world.resets
             self._open = None

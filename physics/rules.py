@@ -59,6 +59,9 @@ class ResetRules(Hook):
         last = self._away_key
         if last is None or last[0] is not ball or last[1] is not world.ball_rest:
             self._away_key = (ball, world.ball_rest)
-            self._away_is = bool(np.hypot(*(ball.position[:2] - world.ball_rest))
-                                 > world.config.reset.reach)
+            # (np.hypot of the two differences as floats: the numbers of
+            # np.hypot(*(ball.position[:2] - world.ball_rest)), without the arrays)
+            x, y, _ = ball.position.tolist()
+            rx, ry = world.ball_rest.tolist()
+            self._away_is = bool(np.hypot(x - rx, y - ry) > world.config.reset.reach)
         return self._away_is
