@@ -11,8 +11,10 @@ def read_yaml(path: str | Path, error: type[Exception], what: str):
     import yaml
 
     path = Path(path)
+    # libyaml's safe loader where PyYAML has it (the same documents, ~8x faster)
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     try:
-        return yaml.safe_load(path.read_text())
+        return yaml.load(path.read_text(), Loader=loader)
     except OSError as err:
         raise error(f"{path}: cannot read {what} ({err.strerror})") from None
     except UnicodeDecodeError:
