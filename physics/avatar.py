@@ -344,7 +344,8 @@ class Avatar:
         g = self._geometry(p0, p1)
         c, d, rv = g.centre[0], g.axis[0], g.turn[0]
         fast = g.fast[0]
-        if fast.any():
+        # (np.count_nonzero(mask): mask.any() at a fifth the cost, on these small masks)
+        if np.count_nonzero(fast):
             for i in np.flatnonzero(fast):
                 self.glitches.append((self.frames, self.names[i]))
         valid = g.follow[0]
@@ -362,7 +363,7 @@ class Avatar:
                 self._set_colliding(i, False)
         self.tracked = valid
         want = valid & ~self.colliding
-        if want.any():
+        if np.count_nonzero(want):
             clear = self.clear_of(ball_position, c[0], d[0])
             for i in np.flatnonzero(want & clear):
                 self._set_colliding(i, True)
@@ -376,13 +377,15 @@ class Avatar:
         # (may_reach's first test: most frames no bone passes it, and the answer is no)
         near = self.colliding & (gap < sweep + ball_speed * frame_dt + fall + margin)
         if self.dormant:
-            if near.any():
+            if np.count_nonzero(near):
                 near = may_reach(gap, sweep, g.travel[0] / self.dt, self.colliding,
                                  ball_speed, frame_dt, fall, margin)
-            if (self.any_driven or near.any()) and not np.array_equal(near, self.driven):
+            # ((B,) bool masks: the same bytes is np.array_equal)
+            if (self.any_driven or np.count_nonzero(near)) and (
+                    near.tobytes() != self.driven.tobytes()):
                 self._set_driven(near)
         self._near = near
-        self.any_near = bool(self._near.any())
+        self.any_near = bool(np.count_nonzero(self._near))
         self._split_bound(ball_position)
         self._plan(c, d, rv)
         self.frames += 1
@@ -515,7 +518,7 @@ class Avatar:
             return
         g = self._geom
         place = self._asleep & self.tracked
-        if not place.any():
+        if not np.count_nonzero(place):
             return
         # (copyto with a mask: the same numbers as boolean indexing, at a fifth the cost)
         np.copyto(self._held_centre, g.centre[0, -1], where=place[:, None])
@@ -576,7 +579,9 @@ class Avatar:
             return 1
         slack = self._slack
         if slack is not None:
-            x, y, z = ball_position
+            # (floats: the same pow and sums as on numpy's scalars, a third of the cost)
+            x, y, z = (ball_position.tolist() if isinstance(ball_position, np.ndarray)
+                       else ball_position)
             x0, y0, z0 = self._ball0
             moved = math.sqrt((x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2)
             if slack[k] > moved + ball_speed * self.dt + self.cfg.solver.contact_travel + 1e-9:
@@ -586,7 +591,7 @@ class Avatar:
         gap = self._gaps(ball_position, g.centre[0, k, near], g.axis[0, k, near], near)
         move = g.step_travel[0, k, near] + ball_speed * self.dt
         meet = gap < move + self.cfg.solver.contact_travel
-        if not meet.any():
+        if not np.count_nonzero(meet):
             return 1
         return max(1, int(np.ceil(float(move[meet].max()) / self.cfg.solver.contact_travel)))
 
