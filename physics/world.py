@@ -165,6 +165,7 @@ class World:
         self._events: list[Event] = []
         self._ground = self.parts["ground"][0]
         self._airborne_z = cfg.ball.radius + cfg.events.airborne_height  # ball centre, m
+        self._ball_cfg, self._dt = cfg.ball, cfg.time.dt  # (frozen: read every step)
 
     # --- the loop -----------------------------------------------------------------
 
@@ -266,7 +267,7 @@ class World:
             return
         airborne = float(b.position[2]) > self._airborne_z
         v, spin = b.velocity.tolist(), b.spin.tolist()
-        dv = air_dv(v, spin, self.config.ball, self.config.time.dt, lift=airborne)
+        dv = air_dv(v, spin, self._ball_cfg, self._dt, lift=airborne)
         pb.resetBaseVelocity(self.ball_id, [v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]],
                              spin, physicsClientId=self.client)
 
@@ -301,7 +302,11 @@ class World:
 
     def ball_on_ground(self) -> bool:
         """The ball touched the pitch in the last physics step."""
-        return any(c.body == self._ground for c in self.contacts)
+        ground = self._ground
+        for c in self.contacts:  # (a loop, not any() over a generator: it runs every step)
+            if c.body == ground:
+                return True
+        return False
 
     # --- reading ------------------------------------------------------------------
 
