@@ -141,6 +141,7 @@ class Session:
         self.picture = picture
         self._ahead = _Ahead(engine) if ahead else None
         self._last_index = -1
+        self._slot = 0
         self._last_pose: Pose | None = None
         self.status = status
         self.renderer, self.truth, self.sinks = renderer, truth, list(sinks)
@@ -157,6 +158,7 @@ class Session:
     # --- stages -------------------------------------------------------------------
 
     def _capture(self, state):
+        self._slot = state.index
         frames = self.source(state.index)
         if self.truth is not None and self.keep_poses:
             self.log.truths.append(self.truth())
@@ -222,7 +224,9 @@ class Session:
         tiles = strip_tiles(state.frames, self.engine.diagnostics.records, width,
                             status=status)
         stats = self.loop.stats
-        fps = stats.frames / max(state.t, 1e-9) if state.t > 0 else float("nan")
+        # frames processed (this one too) over the slots gone by (ahead, the slot now
+        # running is one after this pose's)
+        fps = min(self.loop.fps * (stats.frames + 1) / (self._slot + 1), self.loop.fps)
         stage = "  ".join(f"{k} {np.mean(v[-15:]):.0f}" for k, v in stats.stage_ms.items() if v)
         ball = world.ball
         lines = [
