@@ -78,10 +78,9 @@ class FollowCamera:
         pts = [b.centre[ok] + ext, b.centre[ok] - ext, ball + r, ball - r]
         if not np.any(ok):  # nobody tracked: keep the studio centre in view
             pts.append(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.8]]))
-        goal = getattr(state, "goal", None)
-        if (goal is not None and getattr(state, "ball_in_play", False)
-                and float(state.ball.velocity[1]) > self.shot_speed):
-            x, y, z = goal.post_x, goal.line_y, goal.height
+        if state.ball_in_play and float(state.ball.velocity[1]) > self.shot_speed:
+            g = state.goal
+            x, y, z = g.post_x, g.line_y, g.height
             pts.append(np.array([[-x, y, 0.0], [x, y, 0.0], [-x, y, z], [x, y, z]]))
         return np.vstack([np.atleast_2d(p) for p in pts])
 

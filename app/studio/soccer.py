@@ -213,19 +213,20 @@ def kick_clip(skeleton: Skeleton, kind: str = "drive", foot: str = "r", power: f
         # fixed-point steps: the foot's speed goes as 1 / the swing's time; the contact
         # point's height at the strike with the knee's flexion (about 5 mm a degree);
         # the plant foot's place beside the ball with the pelvis' place behind it
-        clip, height, plant_dy = _build(skeleton, kind, foot, swing, knee, back, ball, name)
-        swing *= clip.foot_speed / want
+        fields, height, plant_dy = _build(skeleton, kind, foot, swing, knee, back, ball, name)
+        swing *= fields["foot_speed"] / want
         knee += (STRIKE_HEIGHT[kind] - height) / 0.005
         back += PLANS[kind].plant[1] - plant_dy
-    return _build(skeleton, kind, foot, swing, knee, back, ball, name)[0]
+    # only the last is made a clip (a Clip builds its interpolators)
+    return SoccerClip(**_build(skeleton, kind, foot, swing, knee, back, ball, name)[0])
 
 
 def _build(sk: Skeleton, kind: str, foot: str, swing: float, knee_hit: float, back: float,
-           ball, name: str) -> tuple[SoccerClip, float, float]:
-    """The clip for a swing of ``swing`` s (backswing top to strike), the knee flexed
-    ``knee_hit`` degrees at the strike and the pelvis ``back`` m behind the plant foot;
-    also the contact point's height at the strike and the plant foot's place ahead of
-    the ball (y, m)."""
+           ball, name: str) -> tuple[dict, float, float]:
+    """The :class:`SoccerClip`'s fields for a swing of ``swing`` s (backswing top to
+    strike), the knee flexed ``knee_hit`` degrees at the strike and the pelvis ``back``
+    m behind the plant foot; also the contact point's height at the strike and the
+    plant foot's place ahead of the ball (y, m)."""
     plan = PLANS[kind]
     body = sk.body
     bx, by = float(ball[0]), float(ball[1])
@@ -417,14 +418,14 @@ def _build(sk: Skeleton, kind: str, foot: str, swing: float, knee_hit: float, ba
     shift = np.array([bx, by]) - ball_xy
     root[:, :2] += shift
     label = name or (f"{kind}" + ("_l" if foot == "l" else ""))
-    clip = SoccerClip(name=label, times=times, root=root, quats=quats, loop=False,
-                      ball=np.array([bx, by]), strike=strike, foot=foot, kind=kind,
-                      foot_speed=speed)
+    fields = dict(name=label, times=times, root=root, quats=quats, loop=False,
+                  ball=np.array([bx, by]), strike=strike, foot=foot, kind=kind,
+                  foot_speed=speed)
     plant_at = P[k0, B[f"{'l' if foot == 'r' else 'r'}_ankle"], 1]
     # the height the clip misses: the instep point's from STRIKE_HEIGHT, or more where
     # the toe would scrape the floor
     height = float(point[k0, 2]) + min(0.0, toe_low - TOE_CLEARANCE)
-    return clip, height, float(plant_at - ball_xy[1])
+    return fields, height, float(plant_at - ball_xy[1])
 
 
 def contact_point(sk: Skeleton, kind: str, foot: str, W: np.ndarray, P: np.ndarray
