@@ -23,7 +23,7 @@ import numpy as np
 
 from mocap.errors import InputError
 from mocap.metrics import landmark_errors, summarize
-from mocap.model import JOINTS, PoseWriter, Recording
+from mocap.model import JOINTS, Body, PoseWriter, Recording
 
 POOLED = tuple(j for j in JOINTS if j != "head")
 """The 13 landmarks of the pooled median (the head top is left out: a learned peer
@@ -83,16 +83,19 @@ def render_cell(cell: Cell, cache: Path, progress: bool = False) -> Path:
 
 
 def track_take(take_dir: Path, poses_path: Path, processes: int = 2,
-               stop_at: int | None = None, on_frame: Callable | None = None) -> np.ndarray:
+               stop_at: int | None = None, on_frame: Callable | None = None,
+               body: Body | None = None) -> np.ndarray:
     """Run the engine over a take as ``kickcap track`` does and write its recording;
     ``(F, 14, 3)`` float64 positions, metres, world (NaN: not estimated).
-    ``on_frame(i, frames, pose, diagnostics)`` is called for every frame."""
+    ``on_frame(i, frames, pose, diagnostics)`` is called for every frame. ``body``:
+    default the take's (:func:`app.tracking.choose_body`)."""
     from app.take import Take
     from app.tracking import choose_body, engine_for, run_take
     from mocap.engine import EngineParams
 
     take = Take.open(take_dir)
-    body = choose_body(take, None)
+    if body is None:
+        body, _ = choose_body(take, None)
     engine = engine_for(take, body, EngineParams(processes=processes))
     out = []
     poses_path.parent.mkdir(parents=True, exist_ok=True)
@@ -194,7 +197,7 @@ def heat_map(takes: list[dict], path: Path, title: str) -> None:
 
 
 def worst_frame_picture(take_dir: Path, frame: int, path: Path, caption: str,
-                        processes: int = 2) -> None:
+                        processes: int = 2, body: Body | None = None) -> None:
     """The engine's debug picture (every view, its records drawn) at ``frame``, from a
     fresh run of the engine up to it (the engine is deterministic)."""
     from app.render.overlay import debug_picture
@@ -206,7 +209,7 @@ def worst_frame_picture(take_dir: Path, frame: int, path: Path, caption: str,
             shot["pic"] = debug_picture(frames, diag, caption)
 
     track_take(take_dir, path.with_suffix(".jsonl"), processes, stop_at=frame + 1,
-               on_frame=keep)
+               on_frame=keep, body=body)
     path.with_suffix(".jsonl").unlink(missing_ok=True)
     if "pic" in shot and not cv2.imwrite(str(path), shot["pic"]):
         raise OSError(f"{path}: could not write the picture")
@@ -216,10 +219,47 @@ def truth_positions(take_dir: Path) -> np.ndarray:
     return Recording.load(Path(take_dir) / "truth.jsonl").positions
 
 
+def measured_body(take_dir: Path) -> tuple[Body, dict]:
+    """The person of a take measured (``--body measure``), and what the matrix row says
+    of it: the measured height and each length's error against the take's truth body
+    (mm); where it cannot be measured, the default body and why."""
+    from app.take import Take
+    from app.tracking import measure_take
+    from mocap.engine.measure import MeasureError
+
+    take = Take.open(take_dir)
+    try:
+        m = measure_take(take)
+    except MeasureError as e:
+        return Body.default(), {"measured": False, "why": str(e)}
+    row = {"measured": True, "height": round(m.height, 4)}
+    if take.has_body:
+        row["error_mm"] = {k: round(1000 * (v - getattr(take.body, k)), 1)
+                           for k, v in m.body.to_dict().items()}
+    return m.body, row
+
+
+def body_errors(rows: list[dict]) -> dict:
+    """Per body length over the measured takes: median and largest |error| mm and the
+    share within 20 mm of the truth body; ``not_measured``: the takes refused."""
+    errs: dict[str, list[float]] = {}
+    for r in rows:
+        for k, v in r.get("body", {}).get("error_mm", {}).items():
+            errs.setdefault(k, []).append(abs(v))
+    out = {k: {"median_mm": round(float(np.median(v)), 1), "max_mm": round(max(v), 1),
+               "within_20mm": round(float(np.mean(np.array(v) <= 20.0)), 3)}
+           for k, v in errs.items()}
+    out["not_measured"] = sum(1 for r in rows if r.get("body", {}).get("measured") is False)
+    return out
+
+
 def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
-        peer: bool = False, progress: bool = True, worst_pictures: int = 4) -> dict:
+        peer: bool = False, progress: bool = True, worst_pictures: int = 4,
+        measure: bool = False) -> dict:
     """Render, track and score every cell; write matrix.json, matrix.md, the heat
-    map(s) and the worst takes' pictures into ``out``; the JSON object."""
+    map(s) and the worst takes' pictures into ``out``; the JSON object. ``measure``:
+    each take tracked with the person measured from its first second
+    (:func:`measured_body`) instead of its truth body.yaml."""
     from tqdm import tqdm
 
     cells = list(cells)
@@ -230,9 +270,11 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
         bar.set_postfix_str(cell.key)
         take = render_cell(cell, cache)
         truth = truth_positions(take)
-        est = track_take(take, out / "poses" / f"{cell.key}.jsonl", processes)
+        body, body_row = measured_body(take) if measure else (None, None)
+        est = track_take(take, out / "poses" / f"{cell.key}.jsonl", processes, body=body)
         engine_rows.append({"variety": cell.variety, "motion": cell.motion,
-                            **score(est, truth)})
+                            **score(est, truth),
+                            **({"body": body_row} if body_row is not None else {})})
         if peer:
             from app.peers.mediapipe_pose import run_peer
             from app.take import Take
@@ -244,6 +286,8 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
             peer_rows.append({"variety": cell.variety, "motion": cell.motion,
                               **score(Recording.load(path).positions, truth)})
     result = {"takes": engine_rows, "worst": worst(engine_rows)}
+    if measure:
+        result["body_errors"] = body_errors(engine_rows)
     md = [table(engine_rows, "kickcap engine")]
     heat_map(engine_rows, out / "heatmap.png", "kickcap engine: median error, mm")
     if peer:
@@ -260,7 +304,8 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
         pic = out / f"worst_{cell.key}.png"
         worst_frame_picture(cache / cell.key, t["worst_frame"], pic,
                             f"variety {t['variety']} {t['motion']}: frame {t['worst_frame']}, "
-                            f"the largest pooled error", processes)
+                            f"the largest pooled error", processes,
+                            measured_body(cache / cell.key)[0] if measure else None)
         result["pictures"].append(str(pic))
     (out / "matrix.json").write_text(json.dumps(result, indent=1))
     (out / "matrix.md").write_text("\n\n".join(md) + "\n")

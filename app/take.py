@@ -184,6 +184,8 @@ class Take:
         dir: the directory.
         rig: from ``rig.yaml``.
         body: from ``body.yaml``, else the default body.
+        has_body: the take has a ``body.yaml`` (else ``kickcap track`` measures the
+            person, :func:`app.tracking.choose_body`).
         backgrounds: {camera: (H, W, 3) uint8 BGR} from ``background/``, or None.
         truth: the ``truth.jsonl`` recording, or None.
         sources: {camera: path of its video file or frames folder}.
@@ -197,6 +199,7 @@ class Take:
     truth: Recording | None
     sources: dict[str, Path]
     frame_count: int
+    has_body: bool = True
 
     @classmethod
     def open(cls, path: str | Path) -> Take:
@@ -237,7 +240,8 @@ class Take:
                     f"{root / 'truth.jsonl'}: field 'fps': {truth.fps} does not match "
                     f"rig.yaml field 'fps': {rig.fps}"
                 )
-        return cls(root, rig, body, backgrounds, truth, sources, min(counts))
+        return cls(root, rig, body, backgrounds, truth, sources, min(counts),
+                   (root / "body.yaml").exists())
 
     def frames(self) -> Iterator[dict[str, np.ndarray]]:
         """Yield {camera: (H, W, 3) uint8 BGR} for frame 0, 1, ... ``frame_count - 1``.

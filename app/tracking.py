@@ -9,18 +9,57 @@ from pathlib import Path
 import numpy as np
 
 from mocap.engine import Diagnostics, Engine, EngineParams
+from mocap.engine.measure import (
+    HOLD_SECONDS,
+    MEASURE,
+    MeasureError,
+    Measurement,
+    hold_tracker,
+    measure_body,
+)
 from mocap.errors import InputError
 from mocap.model import Body, Pose
 from mocap.views import Background
 
+BODY_HELP = ("body.yaml, or 'measure' (default: the take's body.yaml, else the person "
+             "measured from the take's first second in the initial pose)")
 
-def choose_body(take, body_path: str | None) -> Body:
-    """``--body`` if given, else the take's own body.yaml, else configs/body.yaml."""
-    if body_path:
-        return Body.load(body_path)
-    if getattr(take, "body", None) is not None:
-        return take.body
-    return Body.default()
+
+def choose_body(take, body_path: str | None, params: EngineParams | None = None,
+                warn=None) -> tuple[Body, Measurement | None]:
+    """The body to track ``take`` with, and its measurement if it was measured.
+
+    ``--body FILE`` if given; ``--body measure``: measured (an error if it cannot be);
+    else the take's own body.yaml; else measured, and where the first second cannot
+    give a measurement (no initial pose held), configs/body.yaml with ``warn(text)``.
+    """
+    if body_path and body_path != MEASURE:
+        return Body.load(body_path), None
+    if not body_path and take.has_body:
+        return take.body, None
+    try:
+        m = measure_take(take, params)
+    except MeasureError as e:
+        if body_path == MEASURE:
+            raise
+        if warn is not None:
+            warn(f"{e} -- tracked with configs/body.yaml instead")
+        return Body.default(), None
+    return m.body, m
+
+
+def measure_take(take, params: EngineParams | None = None, start: Body | None = None
+                 ) -> Measurement:
+    """The person of ``take`` measured from its first :data:`HOLD_SECONDS` of frames."""
+    n = max(1, int(round(HOLD_SECONDS * take.rig.fps)))
+    hold = list(itertools.islice(take.frames(), n))
+    if not hold:
+        raise MeasureError(f"{take.dir}: the take has no frames to measure the person in")
+    backgrounds = take.backgrounds
+    if backgrounds is None:
+        backgrounds = learn_backgrounds(take)
+    return measure_body(hold_tracker(take.rig, backgrounds, hold, params), start,
+                        source=str(take.dir))
 
 
 def learn_backgrounds(take, samples: int = 31) -> dict[str, np.ndarray]:

@@ -83,9 +83,12 @@ def test_play_with_video_files_as_cameras(take, tmp_path):
     rig = type(t.rig)(tuple(cams), fps=t.rig.fps)
     rig.save(tmp_path / "rig.yaml")
     out = tmp_path / "live.jsonl"
+    # no --body: the pose's second measures the person (the take's first second is
+    # the initial pose); the files loop, as the session starts after it
     assert main(["play", "--rig", str(tmp_path / "rig.yaml"), "--background",
-                 str(take / "background"), "--pose-seconds", "0", "--seconds", "1",
-                 "--record", str(out)]) == 0
+                 str(take / "background"), "--pose-seconds", "1", "--seconds", "1",
+                 "--loop-files", "--record", str(out)]) == 0
     rec = Recording.load(out)
     assert 3 <= len(rec) <= 16
     assert np.isfinite(rec.positions[:, 0]).any()
+    assert abs(rec.header["body_measured"]["height"] - t.body.height) < 0.02

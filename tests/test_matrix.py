@@ -63,6 +63,13 @@ def test_a_small_matrix_runs_end_to_end(tmp_path, capsys):
     assert main(args) == 0  # the second run takes the cached take
     assert (rendered / "truth.jsonl").stat().st_mtime_ns == stamp
     assert json.loads(capsys.readouterr().out)["takes"] == result["takes"]
+    # the person measured instead of given: each length's error against the truth body
+    assert main([*args[:-3], "--pictures", "0", "--body", "measure", "--json"]) == 0
+    measured = json.loads(capsys.readouterr().out)
+    body = measured["takes"][0]["body"]
+    assert body["measured"] and abs(body["error_mm"]["height"]) < 20  # variety 1003: 1.595 m
+    errors = measured["body_errors"]
+    assert errors["not_measured"] == 0 and errors["height"]["within_20mm"] == 1.0
 
 
 def test_unknown_motion_is_refused(capsys):

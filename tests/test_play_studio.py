@@ -73,6 +73,10 @@ def test_the_recording_has_a_line_per_slot_and_eval_scores_it(session, capsys):
     assert sum("gap" in g for g in gaps) == s["dropped"]
     truth = Recording.load(out.with_suffix(".truth.jsonl"))
     assert len(truth) == 450
+    # no --body: the engine measured the actor (configs/body.yaml's 1.70 m person)
+    # from the footage's first second, and the header says what it tracked with
+    assert abs(rec.header["body_measured"]["height"] - 1.70) < 0.015
+    assert abs(rec.header["body"]["height"] - rec.header["body_measured"]["height"]) < 1e-3
     assert main(["eval", "--truth", str(out.with_suffix(".truth.jsonl")), "--poses", str(out),
                  "--json"]) == 0
     result = json.loads(capsys.readouterr().out)

@@ -8,10 +8,11 @@ only the frames where the truth has the person in view count.
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 
-from app.tracking import choose_body, engine_for, run_take
+from app.tracking import BODY_HELP, MEASURE, choose_body, engine_for, run_take
 from mocap.engine import LIMB_METHODS, EngineParams
 from mocap.errors import InputError
 from mocap.metrics import LIMB_CHAINS, ik_limbs, landmark_errors, summarize
@@ -24,7 +25,7 @@ def register(sub) -> None:
     p.add_argument("take", nargs="?", help="take directory with truth.jsonl")
     p.add_argument("--truth", help="a truth recording instead of a take (with --poses)")
     p.add_argument("--poses", help="a recording to evaluate (default: run the engine now)")
-    p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
+    p.add_argument("--body", help=BODY_HELP + "; with --truth: configs/body.yaml")
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method)
     p.add_argument("--frames", type=int, help="only the first N frames")
     p.add_argument("--processes", type=int, default=2, choices=(1, 2),
@@ -93,6 +94,9 @@ def run(args) -> int:
         if not args.poses:
             raise InputError("--truth: give the recording to score with --poses")
         truth, poses = Recording.load(args.truth), Recording.load(args.poses)
+        if args.body == MEASURE:
+            raise InputError("--body measure: give a take directory (the person is "
+                             "measured from its frames), not --truth and --poses")
         body = Body.load(args.body) if args.body else Body.default()
         est = poses.positions[: args.frames]
         result = {"truth": args.truth, "poses": args.poses,
@@ -100,7 +104,9 @@ def run(args) -> int:
         where = args.truth
     elif args.take:
         take = Take.open(args.take)
-        body = choose_body(take, args.body)
+        body, _ = choose_body(take, args.body, EngineParams(processes=args.processes),
+                              warn=lambda t: print(f"kickcap eval: warning: {t}",
+                                                   file=sys.stderr))
         poses = Recording.load(args.poses) if args.poses else None
         result = evaluate(take, body, poses, args.limbs, args.frames, progress=not args.json,
                           processes=args.processes)

@@ -24,6 +24,9 @@ def register(sub) -> None:
                    help="also score the MediaPipe peer on the same takes (pip install -e "
                         "'.[peers]')")
     p.add_argument("--pictures", type=int, default=4, help="worst takes to picture (default 4)")
+    p.add_argument("--body", choices=("take", "measure"), default="take",
+                   help="take: each take's own body.yaml (its truth); measure: the person "
+                        "measured from the take's first second (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -46,7 +49,7 @@ def run(args) -> int:
     cells = [Cell(v, m, args.seconds, args.seed) for v in varieties for m in motions]
     t0 = time.perf_counter()
     result = run_matrix(cells, cache, out, args.processes, args.peer, progress=not args.json,
-                        worst_pictures=args.pictures)
+                        worst_pictures=args.pictures, measure=args.body == "measure")
     result["seconds_taken"] = round(time.perf_counter() - t0, 1)
     if args.json:
         print(json.dumps(result, indent=1))
@@ -65,6 +68,14 @@ def run(args) -> int:
         peer = [x["peer_mm"] for x in v if x["peer_mm"]]
         print(f"peer: {_median(peer)} mm; the engine's pooled median below the peer's on "
               f"{wins} of {len(v)} takes")
+    if "body_errors" in result:
+        b = result["body_errors"]
+        print(f"measured bodies ({b['not_measured']} takes not measured), |error| against "
+              "the truth body, mm: median / largest, share within 20 mm")
+        for k, e in b.items():
+            if k != "not_measured":
+                print(f"  {k:16s} {e['median_mm']:5.1f} / {e['max_mm']:5.1f}  "
+                      f"{e['within_20mm']:.0%}")
     print("worst take per landmark (engine, median / p95 mm, share estimated):")
     for name, w in result["worst"].items():
         med = "not estimated" if w["median_mm"] is None else \

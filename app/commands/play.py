@@ -21,14 +21,17 @@ how fast the person was found again after leaving, and the process's memory.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from mocap.engine.measure import HOLD_SECONDS, MEASURE, hold_tracker
 from mocap.errors import InputError
 
 STUDIO_RIG = "configs/studio.yaml"
@@ -51,7 +54,9 @@ def register(sub) -> None:
                    help="with --studio: the actor's clips (default %(default)s)")
     p.add_argument("--seed", type=int, default=0,
                    help="with --studio: seeds the sensor noise and the faults")
-    p.add_argument("--body", help="body.yaml (default configs/body.yaml)")
+    p.add_argument("--body", help="body.yaml, or 'measure' (default: the person measured "
+                   "in the initial pose, mocap/engine/measure.py; with --studio the actor "
+                   "is configs/body.yaml's person, or this file's)")
     p.add_argument("--background", help="folder of <camera>.png empty-scene plates "
                    "(default: capture them now, with nobody in view)")
     p.add_argument("--background-seconds", type=float, default=2.0)
@@ -90,7 +95,9 @@ def _play_cameras(args) -> int:
     from mocap.model import Body, Rig
 
     rig = Rig.load(args.rig)
-    body = Body.load(args.body) if args.body else Body.default()
+    given = args.body and args.body != MEASURE
+    body = Body.load(args.body) if given else Body.default()
+    measured = None
     cameras = CameraSet(rig, loop=args.loop_files)
     try:
         cameras.wait_first()
@@ -101,7 +108,13 @@ def _play_cameras(args) -> int:
             plates = capture_plates(cameras, RealClock(), args.background_seconds)
         print(f"stand in the initial pose (arms spread, facing the cameras): "
               f"{args.pose_seconds} s")
-        time.sleep(args.pose_seconds)
+        time.sleep(max(0.0, args.pose_seconds - (0.0 if given else HOLD_SECONDS)))
+        if not given:  # the pose's last second measures the person (who holds it)
+            print("hold still: measuring you")
+            hold = _hold_frames(cameras, rig.fps)
+            body, measured = _measured(args, hold_tracker(rig, plates, hold,
+                                                          EngineParams(processes=1)),
+                                       f"the cameras of {args.rig}")
 
         def source(index):
             frames, _ = cameras.latest()
@@ -112,7 +125,7 @@ def _play_cameras(args) -> int:
 
         with Engine(rig, body, plates, EngineParams(processes=args.processes)) as engine:
             summary = _session(args, rig, body, plates, source, engine,
-                               until=lambda: cameras.ended, skew=skew)
+                               until=lambda: cameras.ended, skew=skew, measured=measured)
     finally:
         cameras.close()
     skews = np.asarray(cameras.skew_ms) if cameras.skew_ms else np.zeros(1)
@@ -130,7 +143,8 @@ def _play_studio(args) -> int:
 
     kinds = parse_faults(args.faults)
     rig = Rig.load(args.rig or STUDIO_RIG)
-    body = Body.load(args.body) if args.body else Body.default()
+    given = args.body and args.body != MEASURE
+    body = Body.load(args.body) if given else Body.default()  # the actor's
     seconds = args.seconds or 60.0
     faults = plan_faults(kinds, seconds, rig.names, args.seed, rig.fps)
     # cameras cost nothing in real use: the footage is rendered ahead (cached) and the
@@ -140,9 +154,19 @@ def _play_studio(args) -> int:
     with footage.TakePlayer(take) as player:
         source = FaultyCameras(player, rig, faults, args.seed)
         plates = player.backgrounds()  # the empty room, as `play` captures it
+        measured = None
+        if not given:  # the engine measures the actor from the footage's first second
+            from app.take import Take
+
+            footage_take = Take.open(take)
+            n = max(1, int(round(HOLD_SECONDS * rig.fps)))
+            hold = list(itertools.islice(footage_take.frames(), n))
+            body, measured = _measured(args, hold_tracker(rig, plates, hold,
+                                                          EngineParams(processes=1)),
+                                       f"the studio's footage {take}")
         with Engine(rig, body, plates, EngineParams(processes=args.processes)) as engine:
             summary = _session(args, rig, body, plates, source, engine, seconds=seconds,
-                               truth_of=source.truth_of)
+                               truth_of=source.truth_of, measured=measured)
     summary["footage"] = str(take)
     summary["injected"] = [f.to_json() for f in faults]
     # a fault whose every frame fell in slots the loop dropped never reached anyone
@@ -151,6 +175,35 @@ def _play_studio(args) -> int:
                          and not _detected(f, summary["faults"], rig.fps)]
     _report(args, summary)
     return 0
+
+
+def _hold_frames(cameras, fps: float) -> list[dict]:
+    """The cameras' frame sets over :data:`HOLD_SECONDS`, one per slot of the clock."""
+    out = []
+    for _ in range(max(1, int(round(HOLD_SECONDS * fps)))):
+        frames, _ = cameras.latest()
+        out.append(dict(frames))
+        time.sleep(1.0 / fps)
+    return out
+
+
+def _measured(args, track, source: str):
+    """The measured body and its :class:`~mocap.engine.measure.Measurement`; where it
+    cannot be measured, configs/body.yaml with a warning (an error with --body
+    measure)."""
+    from mocap.engine.measure import MeasureError, measure_body
+    from mocap.model import Body
+
+    try:
+        m = measure_body(track, source=source)
+    except MeasureError as e:
+        if args.body == MEASURE:
+            raise
+        print(f"kickcap play: warning: {e} -- tracking with configs/body.yaml",
+              file=sys.stderr)
+        return Body.default(), None
+    print(f"measured the person: {m.height:.3f} m tall", file=sys.stderr)
+    return m.body, m
 
 
 def _detected(fault, reported: list[dict], fps: float) -> bool:
@@ -163,7 +216,7 @@ def _detected(fault, reported: list[dict], fps: float) -> bool:
 
 
 def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
-             truth_of=None, skew=None) -> dict:
+             truth_of=None, skew=None, measured=None) -> dict:
     """Run the session on the real-time clock; returns its summary."""
     import cv2
 
@@ -177,8 +230,9 @@ def _session(args, rig, body, plates, source, engine, seconds=None, until=None,
     seconds = seconds if seconds is not None else args.seconds
     world = World(PhysicsConfig.load(), body)
     renderer = SceneRenderer(size=(960, 540)) if (args.video or args.window) else None
+    header = measured.header() if measured is not None else {"body": body.to_dict()}
     recorder = (SlotRecorder(args.record, rig.fps, f"kickcap play {args.rig or STUDIO_RIG}",
-                             truth_of) if args.record else None)
+                             truth_of, header) if args.record else None)
     video = VideoSink(args.video, rig.fps) if args.video else None
     window = None
     if args.window:
@@ -266,12 +320,13 @@ class SlotRecorder:
     ``<stem>.truth.jsonl``, dropped slots included (a gap, ``"out of view"``, while
     nobody is in view)."""
 
-    def __init__(self, path, fps: float, source: str, truth_of=None) -> None:
+    def __init__(self, path, fps: float, source: str, truth_of=None,
+                 header: dict | None = None) -> None:
         from mocap.model import PoseWriter
 
         self.path = Path(path)
         self.fps = fps
-        self.out = PoseWriter(self.path, fps=fps, source=source)
+        self.out = PoseWriter(self.path, fps=fps, source=source, **(header or {}))
         self.truth = (PoseWriter(self.path.with_suffix(".truth.jsonl"), fps=fps,
                                  source=f"{source} (the studio's truth)")
                       if truth_of is not None else None)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from app.tracking import choose_body, engine_for, run_take
+import sys
+
+from app.tracking import BODY_HELP, choose_body, engine_for, run_take
 from mocap.engine import LIMB_METHODS, EngineParams
 from mocap.model import PoseWriter
 
@@ -11,7 +13,7 @@ def register(sub) -> None:
     p = sub.add_parser("track", help="estimate poses from a take directory")
     p.add_argument("take", help="take directory (docs/formats.md)")
     p.add_argument("--out", required=True, help="pose recording to write (JSON Lines)")
-    p.add_argument("--body", help="body.yaml (default: the take's, else configs/body.yaml)")
+    p.add_argument("--body", help=BODY_HELP)
     p.add_argument("--limbs", choices=LIMB_METHODS, default=EngineParams.limb_method,
                    help="elbow/knee method (default: %(default)s)")
     p.add_argument("--processes", type=int, default=2, choices=(1, 2),
@@ -27,13 +29,18 @@ def run(args) -> int:
     from app.take import Take
 
     take = Take.open(args.take)
-    body = choose_body(take, args.body)
-    engine = engine_for(take, body,
-                        EngineParams(limb_method=args.limbs, processes=args.processes))
+    params = EngineParams(limb_method=args.limbs, processes=args.processes)
+    body, measured = choose_body(take, args.body, params, warn=_warn)
+    if measured is not None:
+        print(f"measured the person: {measured.height:.3f} m tall (over {measured.frames} "
+              f"of the first {measured.of} frames); the other lengths scaled from "
+              "configs/body.yaml", file=sys.stderr)
+    engine = engine_for(take, body, params)
     video = None
     lost = 0
+    header = measured.header() if measured is not None else {"body": body.to_dict()}
     with engine, PoseWriter(args.out, fps=take.rig.fps, source=str(args.take),
-                            limbs=args.limbs) as out:
+                            limbs=args.limbs, **header) as out:
         for frames, pose, diag in run_take(take, engine, progress=not args.quiet,
                                            limit=args.frames):
             out.write(pose)
@@ -51,3 +58,7 @@ def run(args) -> int:
         video.close()
     print(f"{args.out}: {out.frames} frames ({lost} with tracking lost)")
     return 0
+
+
+def _warn(text: str) -> None:
+    print(f"kickcap track: warning: {text}", file=sys.stderr)

@@ -122,6 +122,19 @@ class Body:
     def default(cls) -> Body:
         return cls.load(DEFAULT_PATH)
 
+    def scaled(self, height: float, source: str | None = None) -> Body:
+        """This body's proportions at another standing height: every length times
+        ``height / self.height``, rounded to the millimetre (anthropometric tables give
+        each segment as a share of the stature; a person's own shares differ from the
+        table's by a few percent, :mod:`mocap.engine.measure`)."""
+        h = float(height)
+        if not math.isfinite(h) or not 0.0 < h < 3.0:
+            raise BodyError(f"{source or '<body>'}: field 'height': expected a standing "
+                            f"height in metres between 0 and 3, got {height!r}")
+        s = h / self.height
+        return Body.from_dict({k: round(v * s, 3) for k, v in self.to_dict().items()},
+                              source=source)
+
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
