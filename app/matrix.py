@@ -232,7 +232,8 @@ def measured_body(take_dir: Path) -> tuple[Body, dict]:
         m = measure_take(take)
     except MeasureError as e:
         return Body.default(), {"measured": False, "why": str(e)}
-    row = {"measured": True, "height": round(m.height, 4)}
+    row = {"measured": True, "height": round(m.height, 4),
+           "passes": [round(h, 4) for h in m.heights]}
     if take.has_body:
         row["error_mm"] = {k: round(1000 * (v - getattr(take.body, k)), 1)
                            for k, v in m.body.to_dict().items()}

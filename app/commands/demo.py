@@ -144,7 +144,8 @@ def run(args) -> int:
         (w, h), video=out / "demo.mp4", fps=rig.fps)
     renderer = SceneRenderer(size=(w, h)) if picture is None else None
     window = None
-    poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo")
+    poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo",
+                           body=body.to_dict())
 
     video = VideoSink(out / "demo.mp4", rig.fps) if picture is None else None
 
