@@ -297,3 +297,19 @@ def test_the_recording_rate_keeps_every_frame_as_it_is():
     seen = ~np.isnan(p)
     assert np.array_equal(np.isnan(q), ~seen) and np.allclose(q[seen], p[seen])
     assert np.array_equal(cq, c)
+
+
+def test_the_body_in_the_recordings_header_is_the_skeletons(kickcap, tmp_path, capsys):
+    """A recording that names its body (kickcap track writes the one it tracked with,
+    measured or given) is exported on that skeleton, with no --body."""
+    tall = Body.default().scaled(1.87)
+    truth = truth_recording(tall, 20, seed=2)
+    rec, bvh = tmp_path / "poses.jsonl", tmp_path / "out.bvh"
+    with PoseWriter(rec, fps=FPS, body=tall.to_dict()) as out:
+        for f, p in enumerate(truth):
+            out.write(Pose(p, np.ones(len(p)), t=f / FPS, frame=f))
+    assert kickcap(["export", str(rec), "--bvh", str(bvh), "--forward=-z", "--units", "m",
+                    "--direct"]) == 0
+    assert "header" in capsys.readouterr().out
+    err = np.linalg.norm(bvh_landmarks(bvh.read_text()) - np.round(truth, 6), axis=-1)
+    assert err.max() < 1e-4  # the tall body's lengths, not configs/body.yaml's

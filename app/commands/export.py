@@ -46,8 +46,10 @@ def register(sub) -> None:
     p.add_argument("--fps", type=float,
                    help="frame rate of the files (default: the recording's; another rate, "
                         "e.g. Blender's 24, interpolates between the recording's frames)")
-    p.add_argument("--body", help="body.yaml (default: the one beside the recording, as "
-                                  "in a take directory, else configs/body.yaml)")
+    p.add_argument("--body", help="body.yaml (default: the lengths in the recording's "
+                                  "header, as kickcap track writes them; else the body.yaml "
+                                  "beside the recording, as in a take directory; else "
+                                  "configs/body.yaml)")
     add_smoothing_args(p, default_on=False)
     p.set_defaults(func=run)
 
@@ -74,9 +76,16 @@ def smoothing_params(args) -> OneEuroParams | None:
     return OneEuroParams(min_cutoff=args.min_cutoff, beta=args.beta)
 
 
-def choose_body(poses: Path, body_path: str | None) -> tuple[Body, str]:
+def choose_body(poses: Path, body_path: str | None, header: dict | None = None
+                ) -> tuple[Body, str]:
+    """``--body``, else the lengths in the recording's header (``kickcap track``
+    writes the body it tracked with, measured or given), else a body.yaml beside it,
+    else configs/body.yaml; and where they came from."""
     if body_path:
         return Body.load(body_path), body_path
+    if header and header.get("body") is not None:
+        return Body.from_dict(header["body"], source=f"{poses}: header field 'body'"), \
+            f"{poses}'s header"
     beside = poses.parent / "body.yaml"
     if beside.exists():
         return Body.load(beside), str(beside)
@@ -101,7 +110,7 @@ def run(args) -> int:
     rec = Recording.load(path)
     if len(rec) == 0:
         raise InputError(f"{path}: the recording has no frames to export")
-    body, body_src = choose_body(path, args.body)
+    body, body_src = choose_body(path, args.body, rec.header)
     fps = args.fps if args.fps is not None else rec.fps
     if not fps > 0:
         raise InputError(f"--fps: expected a positive frame rate, got {fps}")
