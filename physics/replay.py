@@ -249,11 +249,16 @@ def replay(recording: Recording, config: PhysicsConfig | None = None, body: Body
 
 
 def replay_file(path: str | Path, **kwargs) -> ReplayResult:
-    """Load a recording (a truncated last line becomes a warning) and :func:`replay` it."""
+    """Load a recording (a truncated last line becomes a warning) and :func:`replay` it;
+    with no ``body``, the one its header names (``kickcap track`` writes it), else
+    ``configs/body.yaml``."""
     with _warnings.catch_warnings(record=True) as caught:
         _warnings.simplefilter("always")
         recording = Recording.load(path)
     notes = [str(w.message) for w in caught]
+    if kwargs.get("body") is None and recording.header.get("body") is not None:
+        kwargs["body"] = Body.from_dict(recording.header["body"],
+                                        source=f"{path}: header field 'body'")
     return replay(recording, notes=notes, **kwargs)
 
 

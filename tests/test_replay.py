@@ -116,3 +116,23 @@ def test_timing_is_opt_in_and_kept_apart(capsys):
     assert t["command_s"] >= t["physics_s"]
     kick = doc["events"][0]
     assert kick["foot_point"] == "instep" and len(kick["bone_point"]) == 3
+
+
+def test_the_body_in_the_recordings_header_drives_the_avatar(tmp_path):
+    """A recording that names its body (kickcap track writes it) is replayed with it;
+    --body still overrides; a bad one is an error that names the header field."""
+    from mocap.errors import InputError
+    from physics.replay import replay_file
+
+    tall = Body.default().scaled(1.9)
+    lines = open(KICK).read().splitlines()
+    header = json.loads(lines[0])
+    path = tmp_path / "named.jsonl"
+    path.write_text("\n".join([json.dumps({**header, "body": tall.to_dict()}), *lines[1:]]) + "\n")
+    got = replay_file(path).to_json()
+    assert got == replay(Recording.load(KICK), body=tall).to_json()
+    assert replay_file(path, body=Body.default()).to_json() == replay_file(KICK).to_json()
+    path.write_text("\n".join([json.dumps({**header, "body": {"height": "tall"}}),
+                               *lines[1:]]) + "\n")
+    with pytest.raises(InputError, match="header field 'body'"):
+        replay_file(path)

@@ -48,19 +48,24 @@ def register(sub) -> None:
     p.add_argument("--timing", action="store_true", help="also report the physics' wall time "
                    "and real-time factor (a 'timing' key in --json; not deterministic)")
     p.add_argument("--config", default=None, help="physics config (default configs/physics.yaml)")
-    p.add_argument("--body", default=None, help="body dimensions (default configs/body.yaml)")
+    p.add_argument("--body", default=None, help="body dimensions (default: the lengths in "
+                   "the recording's header, else configs/body.yaml)")
     p.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     started = time.perf_counter()  # (--timing's command_s: the imports below included)
-    from mocap.model import Body
     from physics.config import PhysicsConfig
     from physics.replay import replay_file
 
     config = PhysicsConfig.load(args.config) if args.config else PhysicsConfig.default()
-    body = Body.load(args.body) if args.body else Body.default()
+    if args.body:
+        from mocap.model import Body
+
+        body = Body.load(args.body)
+    else:
+        body = None  # the recording's header's, else configs/body.yaml
     ball = _xy(args.ball) if args.ball else None
     hooks = []
     video = None
