@@ -21,7 +21,6 @@ how fast the person was found again after leaving, and the process's memory.
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import os
@@ -31,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap.engine.measure import HOLD_SECONDS, MEASURE, hold_tracker
+from mocap.engine.measure import HOLD_SECONDS, MEASURE, hold_tracker, measure_body
 from mocap.errors import InputError
 
 STUDIO_RIG = "configs/studio.yaml"
@@ -112,9 +111,8 @@ def _play_cameras(args) -> int:
         if not given:  # the pose's last second measures the person (who holds it)
             print("hold still: measuring you")
             hold = _hold_frames(cameras, rig.fps)
-            body, measured = _measured(args, hold_tracker(rig, plates, hold,
-                                                          EngineParams(processes=1)),
-                                       f"the cameras of {args.rig}")
+            body, measured = _measured(args, lambda: measure_body(
+                hold_tracker(rig, plates, hold), source=f"the cameras of {args.rig}"))
 
         def source(index):
             frames, _ = cameras.latest()
@@ -157,13 +155,9 @@ def _play_studio(args) -> int:
         measured = None
         if not given:  # the engine measures the actor from the footage's first second
             from app.take import Take
+            from app.tracking import measure_take
 
-            footage_take = Take.open(take)
-            n = max(1, int(round(HOLD_SECONDS * rig.fps)))
-            hold = list(itertools.islice(footage_take.frames(), n))
-            body, measured = _measured(args, hold_tracker(rig, plates, hold,
-                                                          EngineParams(processes=1)),
-                                       f"the studio's footage {take}")
+            body, measured = _measured(args, lambda: measure_take(Take.open(take)))
         with Engine(rig, body, plates, EngineParams(processes=args.processes)) as engine:
             summary = _session(args, rig, body, plates, source, engine, seconds=seconds,
                                truth_of=source.truth_of, measured=measured)
@@ -187,15 +181,15 @@ def _hold_frames(cameras, fps: float) -> list[dict]:
     return out
 
 
-def _measured(args, track, source: str):
-    """The measured body and its :class:`~mocap.engine.measure.Measurement`; where it
+def _measured(args, measure):
+    """``measure()``'s body and :class:`~mocap.engine.measure.Measurement`; where it
     cannot be measured, configs/body.yaml with a warning (an error with --body
     measure)."""
-    from mocap.engine.measure import MeasureError, measure_body
+    from mocap.engine.measure import MeasureError
     from mocap.model import Body
 
     try:
-        m = measure_body(track, source=source)
+        m = measure()
     except MeasureError as e:
         if args.body == MEASURE:
             raise
