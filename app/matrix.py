@@ -232,11 +232,10 @@ def measured_body(take_dir: Path) -> tuple[Body, dict]:
         m = measure_take(take)
     except MeasureError as e:
         return Body.default(), {"measured": False, "why": str(e)}
-    row = {"measured": True, "height": round(m.height, 4),
-           "passes": [round(h, 4) for h in m.heights]}
+    seen = m.header()["body_measured"]
+    row = {"measured": True, "height": seen["height"], "passes": seen["passes"]}
     if take.has_body:
-        row["error_mm"] = {k: round(1000 * (v - getattr(take.body, k)), 1)
-                           for k, v in m.body.to_dict().items()}
+        row["error_mm"] = m.errors_mm(take.body)
     return m.body, row
 
 
@@ -266,12 +265,14 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
     cells = list(cells)
     out.mkdir(parents=True, exist_ok=True)
     engine_rows, peer_rows = [], []
+    bodies: dict[str, Body | None] = {}  # cell -> the body it was tracked with (None: its own)
     bar = tqdm(cells, desc="matrix", unit="take", disable=not progress)
     for cell in bar:
         bar.set_postfix_str(cell.key)
         take = render_cell(cell, cache)
         truth = truth_positions(take)
         body, body_row = measured_body(take) if measure else (None, None)
+        bodies[cell.key] = body
         est = track_take(take, out / "poses" / f"{cell.key}.jsonl", processes, body=body)
         engine_rows.append({"variety": cell.variety, "motion": cell.motion,
                             **score(est, truth),
@@ -306,7 +307,7 @@ def run(cells: Iterable[Cell], cache: Path, out: Path, processes: int = 2,
         worst_frame_picture(cache / cell.key, t["worst_frame"], pic,
                             f"variety {t['variety']} {t['motion']}: frame {t['worst_frame']}, "
                             f"the largest pooled error", processes,
-                            measured_body(cache / cell.key)[0] if measure else None)
+                            bodies[cell.key])
         result["pictures"].append(str(pic))
     (out / "matrix.json").write_text(json.dumps(result, indent=1))
     (out / "matrix.md").write_text("\n\n".join(md) + "\n")

@@ -29,11 +29,9 @@ def run(args) -> int:
         m.body.save(args.out)
     if args.json:
         out = {"take": str(args.take), **m.header()}
-        out["body_measured"]["passes"] = [round(h, 4) for h in m.heights]
         if own is not None:
             out["take_body"] = own.to_dict()
-            out["error_mm"] = {k: round(1000 * (v - getattr(own, k)), 1)
-                               for k, v in m.body.to_dict().items()}
+            out["error_mm"] = m.errors_mm(own)
         print(json.dumps(out, indent=1))
         return 0
     print(f"{args.take}: {m.height:.3f} m tall, from the head top over {m.frames} of the "
@@ -43,10 +41,11 @@ def run(args) -> int:
     if own is not None:
         head += f" {'body.yaml':>10s} {'off mm':>7s}"
     print(head)
+    errors = m.errors_mm(own) if own is not None else {}
     for k, v in m.body.to_dict().items():
         row = f"  {k:16s} {v:9.3f}"
         if own is not None:
-            row += f" {getattr(own, k):10.3f} {1000 * (v - getattr(own, k)):+7.0f}"
+            row += f" {getattr(own, k):10.3f} {errors[k]:+7.0f}"
         print(row)
     if args.out:
         print(f"wrote {args.out}")

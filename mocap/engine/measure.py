@@ -4,11 +4,12 @@ initial pose, with no body file and no girth.
 What the silhouettes give without knowing the body is the top of the head: the engine
 triangulates each side view's highest contour point, and in the initial pose (standing
 straight, the paper's first frame) that is the standing height to a few millimetres
-(on the studio's varieties whose silhouettes hold: 0-10 mm in 15 of 24, measured with
-``kickcap measure``). Every other length is the height's share in the anthropometric
-tables that ``configs/body.yaml`` follows (:meth:`mocap.model.body.Body.scaled`): a
-person's own shares differ from those by a few percent, so a thigh may be 1-3 cm off
-while the height is right. The engine's labelling and its limb steps expect the
+(``kickcap matrix --body measure``: within 20 mm for 14 of the 17 varieties measured;
+the silhouettes of the other 7 lose the head even with the person's true body).
+Every other length is the height's share in the anthropometric tables that
+``configs/body.yaml`` follows (:meth:`mocap.model.body.Body.scaled`): a person's own
+shares differ from those by a few percent, so a thigh may be 1-3 cm off while the
+height is right. The engine's labelling and its limb steps expect the
 body's lengths; the height matters most (a 1.89 m person tracked with the 1.70 m
 default body had their hands taken for feet).
 
@@ -76,8 +77,13 @@ class Measurement:
         return {"body": self.body.to_dict(),
                 "body_measured": {"height": round(self.height, 4),
                                   "spread": round(self.spread, 4), "frames": self.frames,
-                                  "of": self.of,
-                                  "seconds": HOLD_SECONDS}}
+                                  "of": self.of, "seconds": HOLD_SECONDS,
+                                  "passes": [round(h, 4) for h in self.heights]}}
+
+    def errors_mm(self, truth: Body) -> dict[str, float]:
+        """Each measured length less ``truth``'s, millimetres (0.1)."""
+        return {k: round(1000 * (v - getattr(truth, k)), 1)
+                for k, v in self.body.to_dict().items()}
 
 
 def height_from_poses(poses: Iterable[Pose], source: str = "the take") -> tuple[float, float,
