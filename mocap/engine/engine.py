@@ -142,6 +142,8 @@ class Engine:
         self.previous: np.ndarray | None = None  # (14, 3)
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
+        self.facing_assumed = True  # the arc's guess, until the feet say which way
+        self._assumed_since = 0
         self.identity = identity.IdentityCheck(self.params.identity_frames)
         self.missed = 0
         self.unseen = 0  # frames in a row with nobody in two side views
@@ -297,6 +299,23 @@ class Engine:
             identity.swap_labels(pos, conf, diag.views, names, idx, [JI[n] for n in also])
             diag.swapped.append(pair)
 
+    def _facing_from_feet(self, found, records, mid_hip: np.ndarray) -> None:
+        """While the facing is the arc's guess (the first ``toe_facing_frames`` frames
+        of a track, or of one after nobody was in view), take it from the way the feet
+        point (:func:`mocap.fusion.legs.toe_facing`): a rig all around the person has
+        no arc to face. A track already under way that turns out to face the other way
+        starts again."""
+        if self.frame - self._assumed_since >= self.params.toe_facing_frames:
+            self.facing_assumed = False
+            return
+        toes = legs.toe_facing(self.rig, found, [records[n].mask for n in found], mid_hip)
+        if toes is None:
+            return
+        if toes @ self.facing < 0 and self.previous is not None:
+            self.previous = None
+            self.velocity = np.zeros_like(self.velocity)
+        self.facing, self.facing_assumed = toes, False
+
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
         records = diag.records
@@ -313,6 +332,7 @@ class Engine:
             # nobody in view for a while: the facing from before is stale; the person
             # is taken to come back facing the arc, as they stood in the initial pose
             self.facing = self.arc_direction.copy()
+            self.facing_assumed, self._assumed_since = True, self.frame
         self.unseen = 0
         found = [c.name for c in rig if c.name in records and records[c.name].found]
         prev = self.previous
@@ -360,6 +380,9 @@ class Engine:
             mid_hip = centroids_mid_hip()
         if trunk_fit is not None:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
+        if self.facing_assumed and np.all(np.isfinite(mid_hip)):
+            self._facing_from_feet(found, records, mid_hip)
+        if trunk_fit is not None:
             self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)
         elif top_rec is not None:
             self.facing = trunk.top_facing(self.top, top_rec, body, self.facing,

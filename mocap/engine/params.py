@@ -87,6 +87,12 @@ class EngineParams:
             where each just was (:func:`mocap.fusion.hands.crossed`). Measured on the demo's
             program: left hand p95 346 mm -> 89 (0.3-0.6) or 68 (0.1); the seven studio
             takes unchanged from 0.3 up.
+        toe_facing_frames: for this many frames from the start of a track (or from
+            when nobody was in view long enough to forget the facing) the facing is
+            taken from the way the feet point in the hull near the floor, once a shoe
+            shows it (:func:`mocap.fusion.legs.toe_facing`); before, and where none
+            does, the person is taken to face the side cameras' mean position (the
+            paper's arc), which a rig all around them does not give. 0: never.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
@@ -139,6 +145,7 @@ class EngineParams:
     head_radius: float = 0.3
     hands_side_slope: float = 0.5
     hands_crossed: float = 0.3
+    toe_facing_frames: int = 15
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05

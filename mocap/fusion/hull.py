@@ -234,6 +234,7 @@ class FloorBlob:
         ankle: (2,) world x, y of the hull's cross-section just above the shoe, over
             its outline (the leg rises from the heel end), or None where too little
             of it is there.
+        centre: (2,) world x, y of the region's centroid.
     """
 
     axis: np.ndarray
@@ -241,19 +242,21 @@ class FloorBlob:
     length: float
     width: float
     ankle: np.ndarray | None = None
+    centre: np.ndarray | None = None
 
 
 def floor_blob(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], near: np.ndarray,
     half: float = 0.2, cell: float = 0.01, zs: Sequence[float] = (0.03, 0.06),
-    min_cells: int = 30, ankle_z: float = 0.13, min_ankle_cells: int = 5,
+    min_cells: int = 30, ankle_z: float = 0.13, min_ankle_cells: int = 5, misses: int = 0,
 ) -> FloorBlob | None:
     """The hull's connected region near the floor that holds ``near`` (x, y) (its
     slices at ``zs``), with the leg's cross-section over it at ``ankle_z``; None when
-    it is too small or too round to have a direction."""
+    it is too small or too round to have a direction. ``misses``: silhouettes that may
+    rule a point out and it still counts as in the hull (0: the strict hull)."""
     n = int(np.ceil(2 * half / cell)) | 1
     grid = SliceGrid((float(near[0]), float(near[1])), n, cell, (*zs, ankle_z))
-    slices = hull_slices(rig, names, masks, grid)
+    slices = hull_misses(rig, names, masks, grid) <= misses
     cells = slices[:-1].any(axis=0).view(np.uint8)
     count, labels = cv2.connectedComponents(cells, connectivity=8)
     if count <= 1:
@@ -277,4 +280,4 @@ def floor_blob(
     ankle = (grid.to_world(np.stack([ax, ay], axis=1)).mean(axis=0)
              if len(ax) >= min_ankle_cells else None)
     return FloorBlob(v[:, 1], ends, float(along.max() - along.min()),
-                     float(across.max() - across.min() + cell), ankle)
+                     float(across.max() - across.min() + cell), ankle, mean)

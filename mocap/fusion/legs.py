@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
+import cv2
 import numpy as np
 
 from mocap.fusion import candidates, consensus, hull, limbs, selection
@@ -133,6 +134,50 @@ def heel_end(blob: hull.FloorBlob, clear: float = 0.25) -> int | None:
     if abs(d[0] - d[1]) < clear * blob.length:
         return None
     return int(np.argmin(d))
+
+
+def toe_facing(
+    rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], centre: np.ndarray,
+    half: float = 0.4, cell: float = 0.02, min_cells: int = 8, max_shoe: float = 0.36,
+    min_offset: float = 0.03, miss_share: float = 0.25,
+) -> np.ndarray | None:
+    """The way the feet point: each shoe in the hull near the floor within ``half``
+    metres of ``centre`` (x, y) (:func:`mocap.fusion.hull.floor_blob`) reaches further
+    forward of the leg rising from it than behind (the heel is short, the toes long),
+    so its centroid lies at least ``min_offset`` m in front of the ankle's
+    cross-section. (3,) unit horizontal, the mean of the shoes' directions, or None
+    when no shoe tells or two disagree by more than a right angle.
+
+    The strict hull is asked first; where it has no shoe, one silhouette more at a
+    time may have lost it, up to ``miss_share`` of them
+    (:func:`mocap.fusion.hull.misses_allowed`): a looser hull keeps the shadows
+    too, which join the feet into one region too long to be a shoe. A person standing
+    in the initial pose faces the way their feet point, whichever way the cameras
+    stand around them."""
+    n = int(np.ceil(2 * half / cell)) | 1
+    grid = hull.SliceGrid((float(centre[0]), float(centre[1])), n, cell, (0.03, 0.06))
+    counts = hull.hull_misses(rig, names, masks, grid).min(axis=0)
+    for misses in range(hull.misses_allowed(len(names), miss_share) + 1):
+        cells = (counts <= misses).view(np.uint8)
+        count, _, stats, centroids = cv2.connectedComponentsWithStats(cells, connectivity=8)
+        directions = []
+        for k in range(1, count):
+            if stats[k, cv2.CC_STAT_AREA] < min_cells:
+                continue
+            blob = hull.floor_blob(rig, names, masks, grid.to_world(centroids[k][None])[0],
+                                   misses=misses)
+            if blob is None or blob.ankle is None or blob.length > max_shoe:
+                continue  # no leg over it, or not one shoe (both feet together)
+            d = blob.centre - blob.ankle
+            if np.linalg.norm(d) >= min_offset:
+                directions.append(d / np.linalg.norm(d))
+        if len(directions) == 2 and directions[0] @ directions[1] < 0:
+            return None
+        if directions:
+            mean = np.mean(directions, axis=0)
+            mean /= max(np.linalg.norm(mean), 1e-9)
+            return np.array([mean[0], mean[1], 0.0])
+    return None
 
 
 def toe_tips(

@@ -6,6 +6,14 @@ foreground when its colour departs from the background's *chromaticity* or its
 brightness leaves the band a shadow or a gain change can explain (Horprasert et al.,
 "A statistical approach for real-time robust background subtraction and shadow
 detection", 1999): a shadow darkens a surface but keeps its colour.
+
+That test, on single pixels, must stay above the sensor noise: clothing whose colour
+differs from the wall's by less (a grey shirt before a grey wall, navy trousers before
+a dark one) is lost. :class:`FineTest` adds the same colour test on the image and the
+background both smoothed (their noise a few times smaller), its threshold set from the
+smoothed pair's own measured spread, and a brightness test above the frame's gain (a
+shadow never brightens). A background pixel clipped at white has lost its colour (a
+shadow on it changes its chromaticity), so there the fine colour test says nothing.
 """
 
 from __future__ import annotations
@@ -39,6 +47,21 @@ class SilhouetteParams:
             a pixel the single-image test leaves to the background, darker than its
             background by more than ``margin`` (or three times the image's brightness
             spread, after its gain), is the person's where the other views say so.
+        fine_k: the fine test (:class:`FineTest`) calls a pixel foreground when its
+            smoothed colour distortion exceeds ``fine_k`` times the typical one of the
+            smoothed background (the square root of the median of its square over the
+            image), or at least ``fine_min`` grey levels, or its smoothed brightness
+            exceeds the frame's gain by ``fine_k`` brightness spreads, or at least
+            by ``fine_min_bright``; 0: no fine test.
+        fine_erode: the fine test's mask is eroded by this kernel (pixels) before it
+            joins: the smoothing spreads a strong edge outwards by about two sigmas,
+            where the single-pixel test is sure anyway.
+        clip: a background pixel with a channel at or above this level (dilated by
+            two pixels) is clipped: no fine colour test there.
+
+    ``fine_k`` and ``fine_erode`` were chosen on studio varieties 1-16
+    (kick, 4 s; never on 1000 and up) against the rendered exact silhouettes and the
+    engine's pooled median.
     """
 
     chroma: float = 18.0
@@ -49,6 +72,11 @@ class SilhouetteParams:
     close_px: int = 7
     step: int = 1
     margin: float = 0.06
+    fine_k: float = 6.0
+    fine_min: float = 3.0
+    fine_min_bright: float = 0.03
+    fine_erode: int = 5
+    clip: int = 250
 
 
 @dataclass(frozen=True)
@@ -151,6 +179,84 @@ class ColourBoxes:
         inner_low[empty], inner_high[empty] = 255, 0  # (inRange then finds nothing)
         return cls(*(a.astype(np.uint8) for a in (inner_low, inner_high, outer_low,
                                                     outer_high)))
+
+
+@dataclass(frozen=True)
+class FineTest:
+    """The smoothed-pair test of one camera (see the module's docstring), with the
+    noise levels measured on one frame (:meth:`measured`). It works on the Gaussian
+    pyramid's next level (:func:`cv2.pyrDown`: a 5x5 Gaussian, then every other pixel
+    kept) smoothed once more by a 3x3 Gaussian, a quarter of the pixels, its mask
+    brought back to full size: the noise of 8-bit video 5-6 times smaller.
+
+    Attributes:
+        smooth: (ceil(H / 2), ceil(W / 2), 3) float32, the background's next level (+1,
+            as :class:`Background`).
+        inv_norm2: the same size, float32, ``1 / |smooth|^2``.
+        clipped: the same size, bool: background clipped at white (no colour test).
+        chroma2: squared colour distortion above which a smoothed pixel is foreground.
+        bright: brightness ratio, over the frame's gain, above which it is foreground.
+    """
+
+    smooth: np.ndarray
+    inv_norm2: np.ndarray
+    clipped: np.ndarray
+    chroma2: float = float("inf")
+    bright: float = float("inf")
+
+    @classmethod
+    def of(cls, bg: Background, params: SilhouetteParams) -> FineTest:
+        smooth = cv2.GaussianBlur(cv2.pyrDown(bg.image), (3, 3), 0)
+        plate = bg.image - 1.0
+        clipped = cv2.dilate((plate.max(axis=2) >= params.clip).astype(np.uint8),
+                             _kernel(5))[::2, ::2] > 0
+        return cls(smooth, 1.0 / cv2.transform(smooth * smooth, _ONES), clipped)
+
+    def measured(self, image: np.ndarray, params: SilhouetteParams) -> FineTest:
+        """This test with its thresholds from ``image`` (the person covering a small
+        share of it): every 4th smoothed pixel's colour distortion and brightness ratio
+        against the smoothed background, their spread. The distortion's typical square
+        is taken from its lower quartile (for noise alone, a square of two normal
+        parts: 0.575 of its median's 1.386), which the person's pixels, in the upper
+        tail, hardly move."""
+        alpha, chroma2 = self._ratio(_smoothed(image), np.s_[:, :])
+        a, c = alpha[1::4, 1::4], chroma2[1::4, 1::4]
+        gain = float(np.median(a))
+        spread = 1.4826 * float(np.median(np.abs(a - gain)))
+        typical = float(np.percentile(c, 25)) * (1.386 / 0.575)
+        return FineTest(self.smooth, self.inv_norm2, self.clipped,
+                        max(params.fine_min**2, params.fine_k**2 * typical),
+                        1.0 + max(params.fine_min_bright,
+                                  params.fine_k * spread / max(gain, 1e-6)))
+
+    def _ratio(self, smoothed: np.ndarray, box) -> tuple[np.ndarray, np.ndarray]:
+        b = self.smooth[box]
+        dot = cv2.transform(cv2.multiply(smoothed, b), _ONES)
+        alpha = cv2.multiply(dot, self.inv_norm2[box])
+        return alpha, cv2.subtract(cv2.transform(cv2.multiply(smoothed, smoothed), _ONES),
+                                   cv2.multiply(dot, alpha))
+
+    def mask(self, image: np.ndarray, roi: tuple[int, int, int, int], gain: float,
+             params: SilhouetteParams) -> np.ndarray:
+        """(y1 - y0, x1 - x0) uint8 0/255: the box's pixels the fine test calls
+        foreground, eroded by ``params.fine_erode``."""
+        x0, y0, x1, y1 = roi
+        X0, Y0 = x0 & ~1, y0 & ~1  # on the level's grid
+        small = _smoothed(image[Y0:y1, X0:x1])
+        h, w = small.shape[:2]
+        box = np.s_[Y0 // 2 : Y0 // 2 + h, X0 // 2 : X0 // 2 + w]
+        alpha, chroma2 = self._ratio(small, box)
+        sure = ((chroma2 > self.chroma2) & ~self.clipped[box]) | (alpha > gain * self.bright)
+        out = np.repeat(np.repeat(sure.view(np.uint8), 2, axis=0), 2, axis=1)
+        out = out[y0 - Y0 : y1 - Y0, x0 - X0 : x1 - X0] * np.uint8(255)
+        return cv2.erode(out, _kernel(params.fine_erode)) if params.fine_erode > 1 else out
+
+
+def _smoothed(image: np.ndarray) -> np.ndarray:
+    """The :class:`FineTest`'s level of an 8-bit image, float32, +1 (smoothed in 8
+    bits, rounded: a quarter of the pixels to convert)."""
+    small = cv2.GaussianBlur(cv2.pyrDown(image), (3, 3), 0).astype(np.float32)
+    return cv2.add(small, (1.0, 1.0, 1.0, 0.0))
 
 
 def foreground(
@@ -264,6 +370,7 @@ def silhouette(
     scratch: Scratch | None = None,
     boxes: ColourBoxes | None = None,
     verdict: Verdict | None = None,
+    fine: FineTest | None = None,
 ) -> np.ndarray:
     """The person region: foreground test, clean-up, largest connected component.
 
@@ -277,6 +384,9 @@ def silhouette(
         verdict: the other views' word on this image's darker pixels
             (:class:`~mocap.views.floor.FloorTest`): the test is then :func:`judged`
             (``params.step`` 1 only).
+        fine: the camera's :class:`FineTest`, measured: its pixels join the
+            single-pixel test's (``params.step`` 1 only; the frame's gain is the
+            verdict's, else 1).
     Returns:
         (H, W) uint8 mask, 255 inside the person; all zero when no region is large
         enough to be a person.
@@ -297,7 +407,10 @@ def silhouette(
         fg = judged(image, bg, params, verdict, scratch, (x0, y0, x1, y1), boxes)
     elif k == 1:
         fg = foreground(image, bg, params, scratch, (x0, y0, x1, y1), boxes)
-    else:
+    if fine is not None and k == 1:
+        gain = verdict.gain if verdict is not None else 1.0
+        fg = cv2.bitwise_or(fg, fine.mask(image, (x0, y0, x1, y1), gain, params))
+    elif k > 1:
         sub_bg = Background(bg.image[y0:y1:k, x0:x1:k], bg.inv_norm2[y0:y1:k, x0:x1:k])
         fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params, scratch)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(max(1, params.open_px // k)))
@@ -333,7 +446,11 @@ class SilhouetteTracker:
     examined, and when that fails too, or nothing is found, the whole image. The
     result is the same as :func:`silhouette` on the whole image (to a few pixels in a
     thousand frames where the clean-up meets the box's edge), several times faster.
+    The fine test's thresholds (:meth:`FineTest.measured`) are measured on the whole
+    image of the first frame and again every ``remeasure`` frames (the light drifts).
     """
+
+    remeasure = 30
 
     def __init__(
         self, bg: Background, params: SilhouetteParams | None = None,
@@ -347,16 +464,23 @@ class SilhouetteTracker:
         self.box: tuple[int, int, int, int] | None = None  # the last region's bounding box
         self._scratch = Scratch()
         self._boxes = ColourBoxes.of(bg, self.params)
+        self._fine = (FineTest.of(bg, self.params)
+                      if self.params.fine_k > 0 and self.params.step == 1 else None)
+        self._frames = 0
 
     def __call__(self, image: np.ndarray, verdict: Verdict | None = None) -> np.ndarray:
         """The silhouette of ``image`` (``verdict``: see :func:`silhouette`)."""
+        if self._fine is not None and self._frames % self.remeasure == 0:
+            self._fine = self._fine.measured(image, self.params)
+        self._frames += 1
+        fine = self._fine
         mask = None
         roi = self.roi
         for _ in range(2):  # the box, then the box moved out where the region touched it
             if roi is None:
                 break
             mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes,
-                              verdict)
+                              verdict, fine)
             box = bounding_box(mask, roi)
             if box is not None and not _touches(box, roi, image.shape):
                 break
@@ -365,7 +489,7 @@ class SilhouetteTracker:
                                                    2 * self.min_margin, image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params, scratch=self._scratch,
-                              boxes=self._boxes, verdict=verdict)
+                              boxes=self._boxes, verdict=verdict, fine=fine)
             box = bounding_box(mask)
         last, self.box = self.box, box
         if box is not None and last is not None:  # where each edge is going
