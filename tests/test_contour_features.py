@@ -176,7 +176,7 @@ def test_silhouette_tracker_moves_out_only_the_side_a_region_touched(monkeypatch
     assert len(rois) == 2 and rois[0] is not None and rois[1] is not None
     (a0, b0, a1, b1), (c0, d0, c1, d1) = rois
     assert (c0, d0, d1) == (a0, b0, b1) and c1 > a1
-    np.testing.assert_array_equal(mask, whole(img, bg))
+    np.testing.assert_array_equal(mask, whole(img, bg, fine=tracker.fine))
 
 
 def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
@@ -196,7 +196,7 @@ def test_silhouette_tracker_looks_ahead_of_a_moving_region(monkeypatch):
         cv2.rectangle(img, (x, 60), (x + 50, 200), (40, 60, 200), -1)
         calls.clear()
         mask = tracker(img)
-        assert np.array_equal(mask, whole(img, bg))
+        assert np.array_equal(mask, whole(img, bg, fine=tracker.fine))
         if k >= 2:
             assert len(calls) == 1, k  # no second look
             assert tracker.roi[2] >= x + 51 + 30  # next frame's right edge inside

@@ -54,9 +54,10 @@ def test_the_fine_test_finds_it_and_not_the_shadow(scene):
     plate, frame, person, shadow = scene
     tracker = SilhouetteTracker(Background.from_plate(plate))
     mask = tracker(frame) > 0
-    # all but a rim of two pixels (the fine mask is eroded: at a strong edge the
-    # smoothing spreads the person outwards by about that much)
-    inner = cv2.erode(person.view(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    # all but a rim of the fine mask's erosion (at a strong edge the smoothing
+    # spreads the person outwards by about that much)
+    k = SilhouetteParams().fine_erode
+    inner = cv2.erode(person.view(np.uint8), np.ones((k, k), np.uint8)) > 0
     assert (mask & inner).sum() > 0.95 * inner.sum()
     assert (mask & shadow).sum() < 0.01 * shadow.sum()
     near = cv2.dilate(person.view(np.uint8), np.ones((7, 7), np.uint8)) > 0

@@ -54,14 +54,16 @@ class SilhouetteParams:
             exceeds the frame's gain by ``fine_k`` brightness spreads, or at least
             by ``fine_min_bright``; 0: no fine test.
         fine_erode: the fine test's mask is eroded by this kernel (pixels) before it
-            joins: the smoothing spreads a strong edge outwards by about two sigmas,
+            joins: the smoothing spreads a strong edge outwards by a few pixels,
             where the single-pixel test is sure anyway.
         clip: a background pixel with a channel at or above this level (dilated by
             two pixels) is clipped: no fine colour test there.
 
-    ``fine_k`` and ``fine_erode`` were chosen on studio varieties 1-16
-    (kick, 4 s; never on 1000 and up) against the rendered exact silhouettes and the
-    engine's pooled median.
+    ``fine_k`` and ``fine_erode`` were chosen on studio varieties 1-16 (kick, 4 s;
+    never on 1000 and up), by the engine's pooled median there, and on the studio's own
+    look (20 s takes): 4 or 5 noise multiples found more on the varieties but let mp4
+    ringing at the edges move the own look's kick left hand (p95 60 -> 354-480 mm); an
+    erosion of 5 lowered its knees by 10 mm in four seeds.
     """
 
     chroma: float = 18.0
@@ -75,7 +77,7 @@ class SilhouetteParams:
     fine_k: float = 6.0
     fine_min: float = 3.0
     fine_min_bright: float = 0.03
-    fine_erode: int = 5
+    fine_erode: int = 7
     clip: int = 250
 
 
@@ -447,7 +449,8 @@ class SilhouetteTracker:
     result is the same as :func:`silhouette` on the whole image (to a few pixels in a
     thousand frames where the clean-up meets the box's edge), several times faster.
     The fine test's thresholds (:meth:`FineTest.measured`) are measured on the whole
-    image of the first frame and again every ``remeasure`` frames (the light drifts).
+    image of the first frame and again every ``remeasure`` frames (the light drifts);
+    ``fine`` is the camera's :class:`FineTest` as last measured (None: no fine test).
     """
 
     remeasure = 30
@@ -464,16 +467,16 @@ class SilhouetteTracker:
         self.box: tuple[int, int, int, int] | None = None  # the last region's bounding box
         self._scratch = Scratch()
         self._boxes = ColourBoxes.of(bg, self.params)
-        self._fine = (FineTest.of(bg, self.params)
+        self.fine = (FineTest.of(bg, self.params)
                       if self.params.fine_k > 0 and self.params.step == 1 else None)
         self._frames = 0
 
     def __call__(self, image: np.ndarray, verdict: Verdict | None = None) -> np.ndarray:
         """The silhouette of ``image`` (``verdict``: see :func:`silhouette`)."""
-        if self._fine is not None and self._frames % self.remeasure == 0:
-            self._fine = self._fine.measured(image, self.params)
+        if self.fine is not None and self._frames % self.remeasure == 0:
+            self.fine = self.fine.measured(image, self.params)
         self._frames += 1
-        fine = self._fine
+        fine = self.fine
         mask = None
         roi = self.roi
         for _ in range(2):  # the box, then the box moved out where the region touched it
