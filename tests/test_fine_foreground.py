@@ -6,13 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from mocap.views.silhouette import (
-    Background,
-    FineTest,
-    SilhouetteParams,
-    SilhouetteTracker,
-    silhouette,
-)
+from mocap.views.fine import FineTest
+from mocap.views.silhouette import Background, SilhouetteParams, SilhouetteTracker, silhouette
 
 H, W = 240, 320
 SIGMA = 4.0  # grey levels of sensor noise

@@ -34,7 +34,7 @@ J = {n: i for i, n in enumerate(JOINTS)}
 
 def _swapped_hands_frame(engine):
     """One frame's check of hands labelled the wrong way round (out of reach)."""
-    from mocap.engine.engine import Diagnostics
+    from mocap.engine.records import Diagnostics
 
     pos = np.zeros((len(JOINTS), 3))
     pos[J["l_hand"]], pos[J["r_hand"]] = [0.0, -0.9, 1.45], [0.0, 0.9, 1.45]

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.nodes import wire
-from mocap.engine.engine import rig_hints
+from mocap.engine.records import rig_hints
 from mocap.errors import InputError
 from mocap.model import Rig
 from mocap.views import Background, ViewAnalyzer

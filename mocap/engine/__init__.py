@@ -5,7 +5,8 @@ camera's analysis runs: this process and its threads, a child process, or a fram
 ahead over a sequence (``analysis``, ``workers``).
 """
 
-from mocap.engine.engine import Diagnostics, Engine
+from mocap.engine.engine import Engine
 from mocap.engine.params import LIMB_METHODS, TRUNK_METHODS, EngineParams
+from mocap.engine.records import Diagnostics
 
 __all__ = ["LIMB_METHODS", "TRUNK_METHODS", "Diagnostics", "Engine", "EngineParams"]

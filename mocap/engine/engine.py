@@ -31,12 +31,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from mocap.engine.analysis import ViewAnalysis
 from mocap.engine.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
+from mocap.engine.records import Diagnostics, rig_hints
 from mocap.errors import InputError
 from mocap.fusion import consensus, hull, identity, legs, limbs, selection, trunk
 from mocap.fusion import hands as hands_mod
@@ -47,55 +47,8 @@ from mocap.model.body import Body
 from mocap.model.pose import JOINTS, Pose
 from mocap.model.pose import J as JI
 from mocap.model.rig import Rig
-from mocap.views.analyzer import SIDE_FEATURES, TOP_FEATURES, ViewRecord
+from mocap.views.analyzer import ViewRecord
 from mocap.views.silhouette import SilhouetteParams
-
-
-@dataclass
-class Diagnostics:
-    """What the engine saw and decided in one frame.
-
-    Attributes:
-        records: per-camera 2D results.
-        front, side: the cameras chosen for stereo.
-        facing_deg: facing direction, degrees from world +X towards +Y.
-        hand_mode: per hand, ``"front"``, ``"top+side"``, ``"top (hull)"`` (the top view
-            alone, down to the silhouettes' hull) or ``"none"``, with the paper's rule.
-        not_visible: landmark names that could not be estimated this frame.
-        lost: tracking lost (person absent or features inconsistent); the engine
-            re-initialises from the initial-pose assumption.
-        ik: (4, 3) float64 elbows and knees by analytic IK (the baseline), world metres.
-        views: landmark -> the cameras whose observations were used for it.
-        timings: stage -> seconds.
-        swapped: the pairs (``"hands"``, ``"feet"``) whose labels were swapped back
-            this frame (their labels had contradicted the body for a while).
-    """
-
-    records: dict[str, ViewRecord] = field(default_factory=dict)
-    front: tuple[str, ...] = ()
-    side: str | None = None
-    facing_deg: float = float("nan")
-    hand_mode: dict[str, str] = field(default_factory=dict)
-    not_visible: list[str] = field(default_factory=list)
-    lost: bool = False
-    swapped: list[str] = field(default_factory=list)
-    ik: np.ndarray = field(default_factory=lambda: np.full((4, 3), np.nan))
-    views: dict[str, list[str]] = field(default_factory=dict)
-    timings: dict[str, float] = field(default_factory=dict)
-
-
-def rig_hints(rig: Rig, positions: np.ndarray) -> dict[str, dict]:
-    """A pose's features projected into every view: {camera: {feature: (2,) pixel or
-    None}}, the analysis hints (all views in one projection: what
-    :func:`mocap.views.analyzer.view_hints` does camera by camera; a camera node takes
-    its own camera's, to analyse exactly as the engine does)."""
-    px = rig.project(positions[[JI[n] for n in SIDE_FEATURES]])  # (C, 5, 2)
-    out = {}
-    for cam, p in zip(rig, px, strict=True):
-        names = TOP_FEATURES if cam.role == "top" else SIDE_FEATURES
-        out[cam.name] = {n: q if np.all(np.isfinite(q)) else None
-                         for n, q in zip(SIDE_FEATURES, p, strict=True) if n in names}
-    return out
 
 
 class Engine:
