@@ -31,51 +31,25 @@ rest :class:`physics.world.World` skips the pybullet step altogether.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from mocap.model import JOINTS, Body, J
+from mocap.model import JOINTS, Body
 from physics import skeleton
+from physics.bones import BoneStates, create_bones, park_position
 from physics.bullet import pb
 from physics.config import PhysicsConfig
-from physics.skeleton import cross
 from physics.sweep import (
-    CHUNK,
+    Announced,
     BodyShape,
     FrameGeometry,
     clip_norm,
-    frame_geometry,
     may_reach,
     quat_from_z,
     rotation_vector,
     segment_point_distance,
     z_axis,
 )
-
-GROUP_BALL, GROUP_STATIC, GROUP_AVATAR = 1, 2, 4
-
-
-@dataclass(frozen=True)
-class BoneStates:
-    """The avatar's capsules at one instant (what a renderer draws).
-
-    Attributes:
-        names: (B,) bone names, :data:`physics.skeleton.BONE_NAMES`.
-        centre: (B, 3) float64, metres, world frame.
-        axis: (B, 3) float64 unit vectors along each capsule (from parent to child).
-        radius: (B,) float64 metres. half_length: (B,) half the cylinder, metres.
-        tracked: (B,) bool, following the pose this frame.
-        colliding: (B,) bool, collisions with the ball on.
-    """
-
-    names: tuple[str, ...]
-    centre: np.ndarray
-    axis: np.ndarray
-    radius: np.ndarray
-    half_length: np.ndarray
-    tracked: np.ndarray
-    colliding: np.ndarray
 
 
 class Avatar:
@@ -102,33 +76,9 @@ class Avatar:
         self.max_omega = av.max_correction_speed / np.maximum(self.half + self.radius, 0.05)
         self.dormant = config.solver.dormant_bones
         B = len(self.names)
-        self.ids: list[int] = []
-        for i in range(B):
-            shape = pb.createCollisionShape(
-                pb.GEOM_CAPSULE, radius=float(self.radius[i]), height=float(2 * self.half[i]),
-                physicsClientId=client,
-            )
-            bid = pb.createMultiBody(
-                baseMass=av.bone_mass, baseCollisionShapeIndex=shape,
-                basePosition=[0.0, -50.0 - 2.0 * i, 5.0],  # parked far away until posed
-                # (the same place as _park_at)
-                useMaximalCoordinates=True, physicsClientId=client,
-            )
-            pb.changeDynamics(
-                bid, -1, restitution=av.restitution, lateralFriction=av.friction,
-                rollingFriction=0.0, spinningFriction=0.0, linearDamping=0.0,
-                angularDamping=0.0, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
-                physicsClientId=client,
-            )
-            if self.dormant:  # parked, not driven: asleep until it is (see the module note)
-                pb.changeDynamics(bid, -1, activationState=pb.ACTIVATION_STATE_SLEEP,
-                                  physicsClientId=client)
-            pb.setCollisionFilterGroupMask(bid, -1, GROUP_AVATAR, GROUP_BALL,
-                                           physicsClientId=client)
-            pb.setCollisionFilterPair(bid, ball_id, -1, -1, 0, physicsClientId=client)
-            self.ids.append(bid)
+        self.ids = create_bones(client, av, self.radius, self.half, ball_id, self.dormant)
         self.bone_of = {bid: i for i, bid in enumerate(self.ids)}
-        self._park_at = [[0.0, -50.0 - 2.0 * i, 5.0] for i in range(B)]  # far from the pitch
+        self._park_at = [park_position(i) for i in range(B)]  # far from the pitch
         self._parked = np.zeros(B, dtype=bool)  # parked there, its pose held (end_frame)
         self._held_centre = np.zeros((B, 3))  # (B, 3) metres, a parked bone's pose
         self._held_quat = np.tile([0.0, 0.0, 0.0, 1.0], (B, 1))  # (B, 4) xyzw
@@ -146,12 +96,9 @@ class Avatar:
         self._frame_dt = self.substeps * self.dt
         # metres the ball can fall in a frame (see begin_frame)
         self._fall = 0.5 * abs(self.gravity_dt[2]) / self.dt * self._frame_dt**2
-        self._at: tuple | None = None  # (chunk, frame in it) of this frame, if announced
         self._ball_key = b""  # the ball position (bytes) the last frame began with
         self._gap_memo = None  # (chunk, ball key, first frame, (F', B) gaps), see _start_gaps
-        self._ahead: np.ndarray | None = None  # announced poses (preplan)
-        self._ahead_next = 0
-        self._chunk = None  # (first frame, FrameGeometry, start poses)
+        self._announced = Announced(self._shape, len(JOINTS))  # (preplan)
         self._v = self._w = None
         self._cmd: list = []
         self._geom: FrameGeometry | None = None
@@ -179,9 +126,7 @@ class Avatar:
         Args:
             positions: (F, 14, 3) landmarks, metres, world frame, NaN = unknown.
         """
-        self._ahead = np.asarray(positions, dtype=np.float64).reshape(-1, len(JOINTS), 3)
-        self._ahead_next = 0
-        self._chunk = self._at = None
+        self._announced.announce(positions)
 
     def begin_frame(self, positions: np.ndarray, ball_position: np.ndarray,
                     ball_speed: float = 0.0) -> None:
@@ -197,7 +142,7 @@ class Avatar:
         p0 = p1 if self._prev is None else self._prev
         self._prev = p1
         self._ends = (p0, p1)
-        g = self._geometry(p0, p1)
+        g = self._announced.geometry(p0, p1)
         c, d, rv = g.centre[0], g.axis[0], g.turn[0]
         fast = g.fast[0]
         # (np.count_nonzero(mask): mask.any() at a fifth the cost, on these small masks)
@@ -255,7 +200,7 @@ class Avatar:
         ball = np.asarray(ball_position, dtype=np.float64)
         key, last = ball.tobytes(), self._ball_key
         self._ball_key = key
-        at = self._at
+        at = self._announced.at
         if at is None:
             return self._gaps(ball, c0, d0)
         ch, f = at
@@ -299,25 +244,6 @@ class Avatar:
         self.driven = driven
         self.any_driven = bool(driven.any())
         self._drive_ids = [self.ids[i] for i in np.flatnonzero(driven)]
-
-    def _geometry(self, p0: np.ndarray, p1: np.ndarray) -> FrameGeometry:
-        """This frame's geometry (F = 1), from the announced chunk when p0 -> p1 is the
-        next announced frame."""
-        j = self._ahead_next
-        ahead = self._ahead
-        # (bytes: the same numbers, NaN included; anything else is planned alone)
-        if ahead is None or j >= len(ahead) or ahead[j].tobytes() != p1.tobytes():
-            self._ahead = self._chunk = self._at = None
-            return frame_geometry(p0[None], p1[None], self._shape)
-        ch = self._chunk
-        if ch is None or not (ch[0] <= j < ch[0] + len(ch[1].valid)) or (
-                ch[2][j - ch[0]].tobytes() != p0.tobytes()):
-            stop = min(j + CHUNK, len(ahead))
-            starts = np.concatenate([p0[None], ahead[j:stop - 1]])
-            ch = self._chunk = (j, frame_geometry(starts, ahead[j:stop], self._shape), starts)
-        self._ahead_next = j + 1
-        self._at = (ch, j - ch[0])
-        return ch[1].frame(j - ch[0])
 
     def _plan(self, c: np.ndarray, d: np.ndarray, rv: np.ndarray) -> None:
         """Every step's commanded velocities for the frame, from the planned capsules
@@ -478,47 +404,12 @@ class Avatar:
 
     def bone_point(self, i: int, point: np.ndarray, s: float) -> tuple[str, list[float]]:
         """Where on bone ``i`` a world ``point`` is, ``s`` of the way through this frame
-        (0: its start, 1: its end), from the pose (not from pybullet).
-
-        Returns:
-            (name, [along, right, front]) metres. ``along``: from the bone's proximal
-            joint (a foot's ankle, a shank's knee) towards its tip; ``right``: across it
-            towards the body's right - for a foot along its knee's hinge axis, which
-            turns with a turned-out leg, so a side-foot contact of the right foot (its
-            inside) is negative and of the left foot positive; ``front``: the third
-            axis, ``right x along`` (a foot's instep, a shin's front). ``name`` is, for
-            a foot, ``"toe"`` (on the capsule's tip sphere), ``"heel"`` (behind the
-            ankle), else by the side of the foot it faces: ``"instep"`` (within 45
-            degrees of ``front``), ``"sole"`` (of the back), ``"side"``; for any other
-            bone its name.
-        """
+        (0: its start, 1: its end), from the pose (not from pybullet):
+        :func:`physics.skeleton.point_on_bone`'s ``(name, [along, right, front])``."""
         p0, p1 = self._ends
         pose = skeleton.interpolate(p0, p1, np.array([s]))[0]  # (14, 3)
-        ext = skeleton.extend(pose, self.body, self.cfg.avatar.ankle_from_heel)
-        centre, axis = skeleton.capsules(ext, self.radius, self.half, self.length)
-        c, a = centre[i], axis[i]
-        spec = skeleton.BONES[i]
-        right = skeleton.right_axis(pose)
-        if spec.kind == "foot":
-            side = spec.name[0]
-            right = skeleton.knee_hinges(pose[J[f"{side}_hip"]], pose[J[f"{side}_knee"]],
-                                         pose[J[f"{side}_foot"]], right)
-        across = right - np.dot(right, a) * a
-        norm = float(np.linalg.norm(across))
-        across = across / norm if norm > 1e-6 else np.zeros(3)
-        front = cross(across, a)
-        rel = np.asarray(point, dtype=np.float64) - (c - a * self.half[i])
-        along, r, f = float(rel @ a), float(rel @ across), float(rel @ front)
-        if spec.kind != "foot":
-            return spec.name, [along, r, f]
-        if along > 2.0 * self.half[i]:
-            name = "toe"
-        elif along < 0.0:
-            name = "heel"
-        else:
-            angle = np.degrees(np.arctan2(abs(r), f))
-            name = "instep" if angle <= 45.0 else "sole" if angle >= 135.0 else "side"
-        return name, [along, r, f]
+        return skeleton.point_on_bone(pose, self.body, self.cfg.avatar.ankle_from_heel,
+                                      self.radius, self.half, self.length, i, point)
 
     def point_velocity(self, i: int, point: np.ndarray) -> np.ndarray:
         """(3,) commanded velocity of bone ``i`` at world ``point``, m/s."""

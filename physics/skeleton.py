@@ -371,3 +371,48 @@ def interpolate(p0: np.ndarray, p1: np.ndarray, s: np.ndarray) -> np.ndarray:
         out[..., idx, :] = hier if every else np.where(ok[..., rows, None], hier,
                                                        out[..., idx, :])
     return out
+
+
+def point_on_bone(pose: np.ndarray, body: Body, ankle_from_heel: float, radii: np.ndarray,
+                  half: np.ndarray, lengths: np.ndarray, i: int, point: np.ndarray
+                  ) -> tuple[str, list[float]]:
+    """Where on bone ``i`` of ``pose`` (14, 3) a world ``point`` is (the capsules of
+    :func:`capsules`).
+
+    Returns:
+        (name, [along, right, front]) metres. ``along``: from the bone's proximal
+        joint (a foot's ankle, a shank's knee) towards its tip; ``right``: across it
+        towards the body's right - for a foot along its knee's hinge axis, which
+        turns with a turned-out leg, so a side-foot contact of the right foot (its
+        inside) is negative and of the left foot positive; ``front``: the third
+        axis, ``right x along`` (a foot's instep, a shin's front). ``name`` is, for
+        a foot, ``"toe"`` (on the capsule's tip sphere), ``"heel"`` (behind the
+        ankle), else by the side of the foot it faces: ``"instep"`` (within 45
+        degrees of ``front``), ``"sole"`` (of the back), ``"side"``; for any other
+        bone its name.
+    """
+    ext = extend(pose, body, ankle_from_heel)
+    centre, axis = capsules(ext, radii, half, lengths)
+    c, a = centre[i], axis[i]
+    spec = BONES[i]
+    right = right_axis(pose)
+    if spec.kind == "foot":
+        side = spec.name[0]
+        right = knee_hinges(pose[J[f"{side}_hip"]], pose[J[f"{side}_knee"]],
+                            pose[J[f"{side}_foot"]], right)
+    across = right - np.dot(right, a) * a
+    norm = float(np.linalg.norm(across))
+    across = across / norm if norm > 1e-6 else np.zeros(3)
+    front = cross(across, a)
+    rel = np.asarray(point, dtype=np.float64) - (c - a * half[i])
+    along, r, f = float(rel @ a), float(rel @ across), float(rel @ front)
+    if spec.kind != "foot":
+        return spec.name, [along, r, f]
+    if along > 2.0 * half[i]:
+        name = "toe"
+    elif along < 0.0:
+        name = "heel"
+    else:
+        angle = np.degrees(np.arctan2(abs(r), f))
+        name = "instep" if angle <= 45.0 else "sole" if angle >= 135.0 else "side"
+    return name, [along, r, f]

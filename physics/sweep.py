@@ -173,3 +173,47 @@ def frame_geometry(p0: np.ndarray, p1: np.ndarray, shape: BodyShape) -> FrameGeo
     return FrameGeometry(c, d, rv, valid, step_travel, travel, step_travel.sum(axis=1),
                          end_quat, np.diff(c, axis=1) / shape.dt, rv / shape.dt, fast,
                          valid & ~fast)
+
+
+class Announced:
+    """The poses a replay announces (:meth:`physics.avatar.Avatar.preplan`) and their
+    sub-step capsules, computed ``CHUNK`` frames at a time: the same numbers as frame
+    by frame, without numpy's per-call cost for each frame.
+
+    Attributes:
+        at: ``(chunk, frame in it)`` of the frame last asked for, where it was
+            announced (else None); ``chunk`` is ``(first frame, FrameGeometry, start
+            poses)``.
+    """
+
+    def __init__(self, shape: BodyShape, joints: int) -> None:
+        self.shape, self.joints = shape, joints
+        self.at: tuple | None = None
+        self._ahead: np.ndarray | None = None
+        self._next = 0
+        self._chunk = None
+
+    def announce(self, positions: np.ndarray) -> None:
+        """(F, joints, 3) the poses the next frames will get, in order."""
+        self._ahead = np.asarray(positions, dtype=np.float64).reshape(-1, self.joints, 3)
+        self._next = 0
+        self._chunk = self.at = None
+
+    def geometry(self, p0: np.ndarray, p1: np.ndarray) -> FrameGeometry:
+        """The frame p0 -> p1's geometry (F = 1): from the announced chunk when it is the
+        next announced frame, else planned alone (and the announcement dropped)."""
+        j = self._next
+        ahead = self._ahead
+        # (bytes: the same numbers, NaN included; anything else is planned alone)
+        if ahead is None or j >= len(ahead) or ahead[j].tobytes() != p1.tobytes():
+            self._ahead = self._chunk = self.at = None
+            return frame_geometry(p0[None], p1[None], self.shape)
+        ch = self._chunk
+        if ch is None or not (ch[0] <= j < ch[0] + len(ch[1].valid)) or (
+                ch[2][j - ch[0]].tobytes() != p0.tobytes()):
+            stop = min(j + CHUNK, len(ahead))
+            starts = np.concatenate([p0[None], ahead[j:stop - 1]])
+            ch = self._chunk = (j, frame_geometry(starts, ahead[j:stop], self.shape), starts)
+        self._next = j + 1
+        self.at = (ch, j - ch[0])
+        return ch[1].frame(j - ch[0])

@@ -38,8 +38,9 @@ import numpy as np
 
 from mocap.errors import InputError
 from mocap.model import JOINTS, Body, Pose
-from physics.avatar import GROUP_AVATAR, GROUP_BALL, GROUP_STATIC, Avatar, BoneStates
+from physics.avatar import Avatar
 from physics.ball import BallState, air_dv, create_ball, read_ball
+from physics.bones import GROUP_AVATAR, GROUP_BALL, GROUP_STATIC, BoneStates
 from physics.bullet import pb
 from physics.config import PhysicsConfig
 from physics.events import Event, KickDetector, OutcomeDetector
