@@ -169,8 +169,9 @@ def toe_facing(
             if blob is None or blob.ankle is None or blob.length > max_shoe:
                 continue  # no leg over it, or not one shoe (both feet together)
             d = blob.centre - blob.ankle
-            if np.linalg.norm(d) >= min_offset:
-                directions.append(d / np.linalg.norm(d))
+            length = float(np.linalg.norm(d))
+            if length >= min_offset:
+                directions.append(d / length)
         if len(directions) == 2 and directions[0] @ directions[1] < 0:
             return None
         if directions:

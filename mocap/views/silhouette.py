@@ -50,10 +50,10 @@ class SilhouetteParams:
             spread, after its gain), is the person's where the other views say so.
         fine_k: the fine test (:class:`FineTest`) calls a pixel foreground when its
             smoothed colour distortion exceeds ``fine_k`` times the typical one of the
-            smoothed background (the square root of the median of its square over the
-            image), or at least ``fine_min`` grey levels, or its smoothed brightness
-            exceeds the frame's gain by ``fine_k`` brightness spreads, or at least
-            by ``fine_min_bright``; 0: no fine test.
+            smoothed background over the image (from its lower quartile,
+            :meth:`FineTest.measured`), or at least ``fine_min`` grey levels, or its
+            smoothed brightness exceeds the frame's gain by ``fine_k`` brightness
+            spreads, or at least by ``fine_min_bright``; 0: no fine test.
         fine_erode: the fine test's mask is eroded by this kernel (pixels) before it
             joins: the smoothing spreads a strong edge outwards by a few pixels,
             where the single-pixel test is sure anyway.
@@ -328,14 +328,14 @@ def silhouette(
     h, w = image.shape[:2]
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, w, h)
     k = params.step
-    if verdict is not None and k == 1:
-        fg = judged(image, bg, params, verdict, scratch, (x0, y0, x1, y1), boxes)
-    elif k == 1:
-        fg = foreground(image, bg, params, scratch, (x0, y0, x1, y1), boxes)
-    if fine is not None and k == 1:
-        gain = verdict.gain if verdict is not None else 1.0
-        fg = cv2.bitwise_or(fg, fine.mask(image, (x0, y0, x1, y1), gain, params))
-    elif k > 1:
+    if k == 1:
+        box = (x0, y0, x1, y1)
+        fg = (judged(image, bg, params, verdict, scratch, box, boxes) if verdict is not None
+              else foreground(image, bg, params, scratch, box, boxes))
+        if fine is not None:
+            gain = verdict.gain if verdict is not None else 1.0
+            fg = cv2.bitwise_or(fg, fine.mask(image, box, gain, params))
+    else:
         sub_bg = Background(bg.image[y0:y1:k, x0:x1:k], bg.inv_norm2[y0:y1:k, x0:x1:k])
         fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params, scratch)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(max(1, params.open_px // k)))
@@ -399,14 +399,13 @@ class SilhouetteTracker:
         if self.fine is not None and self._frames % self.remeasure == 0:
             self.fine = self.fine.measured(image, self.params)
         self._frames += 1
-        fine = self.fine
         mask = None
         roi = self.roi
         for _ in range(2):  # the box, then the box moved out where the region touched it
             if roi is None:
                 break
             mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes,
-                              verdict, fine)
+                              verdict, self.fine)
             box = bounding_box(mask, roi)
             if box is not None and not _touches(box, roi, image.shape):
                 break
@@ -415,7 +414,7 @@ class SilhouetteTracker:
                                                    2 * self.min_margin, image.shape)
         if mask is None:
             mask = silhouette(image, self.bg, self.params, scratch=self._scratch,
-                              boxes=self._boxes, verdict=verdict, fine=fine)
+                              boxes=self._boxes, verdict=verdict, fine=self.fine)
             box = bounding_box(mask)
         last, self.box = self.box, box
         if box is not None and last is not None:  # where each edge is going
