@@ -33,6 +33,27 @@ def take(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def small_take(tmp_path_factory):
+    """The same take at 320x240. Six nodes, the fusion and a node restarting share this
+    machine's two cores, where a real cluster gives each node its own computer: at
+    full size the fusion's loop has no headroom left here, and what the killed-node test
+    asks of the clock would measure the machine, not the fusion."""
+    from app.studio import Studio, write_take
+    from mocap.model import Body, Rig
+
+    rig = yaml.safe_load((ROOT / "configs" / "studio.yaml").read_text())
+    for cam in rig["cameras"]:
+        cam["size"] = [cam["size"][0] // 2, cam["size"][1] // 2]
+        (fx, _, cx), (_, fy, cy) = cam["K"][0], cam["K"][1]
+        cam["K"][0] = [fx / 2, 0.0, (cx + 0.5) / 2 - 0.5]  # pixel centres stay centres
+        cam["K"][1] = [0.0, fy / 2, (cy + 0.5) / 2 - 0.5]
+    out = tmp_path_factory.mktemp("cluster_small_take")
+    with Studio(Rig.from_dict(rig), Body.default(), program="kick", seed=4) as st:
+        write_take(out, st, seconds=FRAMES / 15, progress=False)
+    return out
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -109,7 +130,8 @@ def _read_lines(proc, lines: list) -> threading.Thread:
     return t
 
 
-def test_a_killed_node_is_reported_the_clock_goes_on_and_it_rejoins(take):
+def test_a_killed_node_is_reported_the_clock_goes_on_and_it_rejoins(small_take):
+    take = small_take
     port = free_port()
     fuse = kickcap("fuse", "--rig", take / "rig.yaml", "--body", take / "body.yaml",
                    "--listen", f"127.0.0.1:{port}", "--seconds", "10", "--json",
