@@ -245,3 +245,46 @@ def test_largest_component_equals_connected_component_labelling():
         if len(areas) > 1 and areas[-1] - areas[-2] < 0.1 * areas[-1]:
             continue  # two regions nearly as large: either may be called the largest
         np.testing.assert_array_equal(got > 0, labels == k)
+
+
+def test_regions_near_the_largest_are_joined_to_it_and_only_the_gap_is_filled():
+    from mocap.views.silhouette import largest_component
+
+    m = np.zeros((200, 200), np.uint8)
+    cv2.rectangle(m, (40, 100), (140, 180), 255, -1)  # the legs' region, the largest
+    cv2.rectangle(m, (80, 130), (100, 180), 0, -1)  # with a concavity between them
+    cv2.rectangle(m, (50, 40), (130, 93), 255, -1)  # 6 px above: the trunk, cut off
+    cv2.rectangle(m, (170, 100), (190, 180), 255, -1)  # 29 px to the side: not the person
+    cv2.rectangle(m, (60, 184), (62, 186), 255, -1)  # a speck 3 px below: noise
+    area = 0.002  # of the image: 80 pixels
+    alone = largest_component(m, area) > 0
+    assert alone[150, 50] and not alone[60, 60]
+    got = largest_component(m, area, join_px=9) > 0
+    assert got[60, 60] and got[150, 50]  # trunk and legs
+    assert got[96, 90] and got[96, 60]  # the gap between them filled, one region
+    assert cv2.connectedComponents(got.view(np.uint8), connectivity=8)[0] == 2
+    assert not got[150, 90]  # the legs' concavity stays open
+    assert not got[140, 180] and not got[185, 61]  # too far; too small
+    assert not got[96, 35] and not got[96, 145]  # nothing beyond both regions' reach
+    rows = np.nonzero((got & ~(m > 0)).any(axis=1))[0]
+    assert rows.min() > 93 - 9 and rows.max() < 100  # only the band between them added
+
+
+def test_a_band_of_the_backgrounds_colour_across_the_person_does_not_cut_them_in_two():
+    """A shaded hem of the wall's own colour cuts the silhouette at the waist: the
+    largest region alone would be the legs; the trunk above the band is kept."""
+    from mocap.views import SilhouetteParams
+
+    rng = np.random.default_rng(5)
+    plate = np.full((240, 320, 3), (70, 150, 190), np.uint8)
+    img = plate.astype(np.float64)
+    cv2.rectangle(img, (130, 40), (190, 110), (40, 60, 200), -1)  # the shirt
+    cv2.rectangle(img, (135, 119), (185, 220), (120, 40, 30), -1)  # the trousers
+    img[111:119, 130:191] = plate[0, 0] * 0.8  # the hem: the wall's colour, in shade
+    img = np.clip(img + rng.normal(0, 2.0, img.shape), 0, 255).astype(np.uint8)
+    bg = Background.from_plate(plate)
+    got = silhouette(img, bg) > 0
+    assert got[75, 160] and got[170, 160]
+    assert cv2.connectedComponents(got.view(np.uint8), connectivity=8)[0] == 2
+    legs_only = silhouette(img, bg, SilhouetteParams(join_px=0)) > 0
+    assert legs_only[170, 160] and not legs_only[75, 160]

@@ -1,6 +1,7 @@
-"""The initial facing from the feet: a rig whose cameras stand mostly behind the person
-has an arc that points the wrong way; the shoes in the hull say which way the person
-faces (real rendering, real engine)."""
+"""The facing from the feet: a rig whose cameras stand mostly behind the person has an
+arc that points the wrong way; the shoes in the hull say which way the person faces,
+at the start and whenever the track has turned half round (real rendering, real
+engine)."""
 
 import math
 
@@ -35,8 +36,8 @@ def initial_pose():
     with Studio(rig, body, program="walk", seed=2) as st:
         plates = st.backgrounds()
         frames = [st.next_frames() for _ in range(3)]
-        masks = st.masks()
-        truth = st.truth
+        masks, truth = st.masks(), st.truth  # of the third frame
+        frames += [st.next_frames() for _ in range(9)]
     return rig, body, plates, frames, masks, truth
 
 
@@ -63,7 +64,7 @@ def test_the_engine_faces_the_way_the_feet_point(initial_pose, frames_allowed, f
     rig, body, plates, frames, _, _ = initial_pose
     params = EngineParams(toe_facing_frames=frames_allowed)
     with Engine(rig, body, plates, params) as engine:
-        for f in frames:
+        for f in frames[:3]:
             engine.process(f)
         facing = engine.diagnostics.facing_deg
     off = abs((facing - 90.0 + 180.0) % 360.0 - 180.0)
@@ -71,3 +72,30 @@ def test_the_engine_faces_the_way_the_feet_point(initial_pose, frames_allowed, f
         assert off < 30.0, facing
     else:  # without the feet, the arc's guess: facing the wrong way
         assert off > 90.0, facing
+
+
+@pytest.mark.parametrize("flip_frames, back", [(6, True), (0, False)])
+def test_a_track_turned_half_round_is_turned_back_by_the_feet(initial_pose, flip_frames,
+                                                                back):
+    """The facing's sign comes from continuity: a track handed the wrong one (here set
+    by hand after three frames) keeps it, unless the feet, pointing against it for
+    ``facing_flip_frames`` frames running, turn it back."""
+    rig, body, plates, frames, _, _ = initial_pose
+    params = EngineParams(facing_flip_frames=flip_frames)
+    with Engine(rig, body, plates, params) as engine:
+        for f in frames[:3]:
+            engine.process(f)
+        assert not engine.facing_assumed
+        engine.facing = -engine.facing
+        turned = []
+        for f in frames[3:]:
+            engine.process(f)
+            turned.append("facing" in engine.diagnostics.swapped)
+        facing = engine.diagnostics.facing_deg
+    off = abs((facing - 90.0 + 180.0) % 360.0 - 180.0)
+    if back:
+        assert off < 30.0, facing
+        assert sum(turned) == 1 and turned.index(True) >= flip_frames - 1, turned
+    else:
+        assert off > 90.0, facing
+        assert not any(turned)

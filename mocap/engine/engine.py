@@ -97,6 +97,7 @@ class Engine:
         self.facing = self.arc_direction.copy()
         self.facing_assumed = True  # the arc's guess, until the feet say which way
         self._assumed_since = 0
+        self._feet_against = 0  # frames running the feet point against the facing
         self.identity = identity.IdentityCheck(self.params.identity_frames)
         self.missed = 0
         self.unseen = 0  # frames in a row with nobody in two side views
@@ -269,6 +270,30 @@ class Engine:
             self.velocity = np.zeros_like(self.velocity)
         self.facing, self.facing_assumed = toes, False
 
+    def _facing_checked_by_feet(self, found, records, mid_hip: np.ndarray,
+                                diag: Diagnostics) -> None:
+        """Once the track is under way: where the feet have pointed against the facing
+        (more than ``facing_flip_angle`` off) for ``facing_flip_frames`` frames running,
+        the trunk was turned half round (its facing's sign comes from continuity, and
+        one bad frame can hand the track the wrong one): the facing becomes the feet's
+        and the track starts again. Frames where no shoe tells leave the count as it
+        is; a frame where the feet agree (within a right angle) clears it."""
+        toes = legs.toe_facing(self.rig, found, [records[n].mask for n in found], mid_hip)
+        if toes is None:
+            return
+        cos = float(toes @ self.facing)
+        if cos > 0.0:
+            self._feet_against = 0
+            return
+        if cos > np.cos(np.radians(self.params.facing_flip_angle)):
+            return
+        self._feet_against += 1
+        if self._feet_against >= self.params.facing_flip_frames:
+            self._feet_against = 0
+            self.facing = toes
+            self.reset()
+            diag.swapped.append("facing")
+
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
         records = diag.records
@@ -335,6 +360,8 @@ class Engine:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
         if self.facing_assumed and np.all(np.isfinite(mid_hip)):
             self._facing_from_feet(found, records, mid_hip)
+        elif prm.facing_flip_frames > 0 and np.all(np.isfinite(mid_hip)):
+            self._facing_checked_by_feet(found, records, mid_hip, diag)
         if trunk_fit is not None:
             self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)
         elif top_rec is not None:

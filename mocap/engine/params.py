@@ -93,6 +93,12 @@ class EngineParams:
             shows it (:func:`mocap.fusion.legs.toe_facing`); before, and where none
             does, the person is taken to face the side cameras' mean position (the
             paper's arc), which a rig all around them does not give. 0: never.
+        facing_flip_frames, facing_flip_angle: after that, where the feet have pointed
+            more than ``facing_flip_angle`` degrees off the facing for
+            ``facing_flip_frames`` frames running (frames where no shoe shows it not
+            counted, a frame within a right angle clearing the count), the facing is
+            turned to the feet's and the track starts again: a trunk tracked half
+            round never comes back by continuity alone. 0: never.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
@@ -146,6 +152,8 @@ class EngineParams:
     hands_side_slope: float = 0.5
     hands_crossed: float = 0.3
     toe_facing_frames: int = 15
+    facing_flip_frames: int = 6
+    facing_flip_angle: float = 120.0
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05

@@ -32,7 +32,9 @@ class Diagnostics:
         views: landmark -> the cameras whose observations were used for it.
         timings: stage -> seconds.
         swapped: the pairs (``"hands"``, ``"feet"``) whose labels were swapped back
-            this frame (their labels had contradicted the body for a while).
+            this frame (their labels had contradicted the body for a while), and
+            ``"facing"`` where the facing was turned to the feet's and the track
+            started again (:attr:`~mocap.engine.params.EngineParams.facing_flip_frames`).
     """
 
     records: dict[str, ViewRecord] = field(default_factory=dict)

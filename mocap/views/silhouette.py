@@ -80,6 +80,7 @@ class SilhouetteParams:
     fine_min_bright: float = 0.03
     fine_erode: int = 7
     clip: int = 250
+    join_px: int = 9
 
 
 @dataclass(frozen=True)
@@ -340,7 +341,8 @@ def silhouette(
         fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params, scratch)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(max(1, params.open_px // k)))
     fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _kernel(max(3, params.close_px // k | 1)))
-    fg = largest_component(fg, params.min_area * h * w / (fg.size * k * k))
+    fg = largest_component(fg, params.min_area * h * w / (fg.size * k * k),
+                           max(0, params.join_px // k))
     if k > 1:  # back to full resolution, the boundary interpolated between samples
         fg = cv2.resize(fg, (x1 - x0, y1 - y0), interpolation=cv2.INTER_LINEAR)
         fg = np.where(fg > 127, np.uint8(255), np.uint8(0))
@@ -454,24 +456,61 @@ def _touches(box, roi, shape) -> bool:
     )
 
 
-def largest_component(mask: np.ndarray, min_area: float = 0.0) -> np.ndarray:
-    """Keep the largest 8-connected region of ``mask`` (H, W) uint8, holes kept.
+def largest_component(mask: np.ndarray, min_area: float = 0.0, join_px: int = 0,
+                      min_piece: float = 0.25) -> np.ndarray:
+    """Keep the largest 8-connected region of ``mask`` (H, W) uint8, holes kept, and,
+    with ``join_px``, the regions near it, joined to it.
 
-    Returns an all-zero mask when that region covers less than ``min_area`` of the image.
-    The region is redrawn from its outer contour and its holes' contours (OpenCV's
-    two-level hierarchy), pixel for pixel the same as labelling the components and
-    several times faster.
+    Returns an all-zero mask when the largest region covers less than ``min_area`` of
+    the image. A region is redrawn from its outer contour and its holes' contours
+    (OpenCV's two-level hierarchy), pixel for pixel the same as labelling the
+    components and several times faster.
+
+    ``join_px`` > 0: a region of at least ``min_piece`` times ``min_area`` of the image
+    that comes within ``join_px`` pixels of what is kept is kept too (the person cut in
+    two where a band of them matches the background: a shirt's shaded hem, a belt of
+    the wall's colour), and the gap between them is filled: the pixels within
+    ``join_px`` of both, so the result stays one region and no concavity of either is
+    filled.
     """
     contours, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     out = np.zeros_like(mask)
     if not contours:
         return out
     outer = [i for i in range(len(contours)) if hierarchy[0][i][3] < 0]
-    k = max(outer, key=lambda i: cv2.contourArea(contours[i]))
+    areas = {i: cv2.contourArea(contours[i]) for i in outer}
+    k = max(outer, key=areas.__getitem__)
     cv2.drawContours(out, contours, k, 255, cv2.FILLED, hierarchy=hierarchy, maxLevel=1)
     if cv2.countNonZero(out) < min_area * mask.size:
         return np.zeros_like(mask)
+    if join_px <= 0:
+        return out
+    pieces = [i for i in outer if i != k and areas[i] >= min_piece * min_area * mask.size]
+    near = _kernel(2 * join_px + 1)
+    while pieces:
+        reach = cv2.dilate(out, near)
+        joined = [i for i in pieces if _meets(reach, contours, hierarchy, i)]
+        if not joined:
+            break
+        for i in joined:
+            piece = np.zeros_like(mask)
+            cv2.drawContours(piece, contours, i, 255, cv2.FILLED, hierarchy=hierarchy,
+                             maxLevel=1)
+            gap = cv2.bitwise_and(cv2.dilate(piece, near), reach)
+            out = cv2.bitwise_or(out, cv2.bitwise_or(piece, gap))
+            pieces.remove(i)
     return out
+
+
+def _meets(reach: np.ndarray, contours, hierarchy, i: int) -> bool:
+    """Whether region ``i`` meets ``reach``'s nonzero pixels (its bounding box first:
+    most regions are far)."""
+    x, y, w, h = cv2.boundingRect(contours[i])
+    if not reach[y : y + h, x : x + w].any():
+        return False
+    own = np.zeros((h, w), np.uint8)
+    cv2.drawContours(own, contours, i, 255, cv2.FILLED, offset=(-x, -y))
+    return cv2.countNonZero(cv2.bitwise_and(own, reach[y : y + h, x : x + w])) > 0
 
 
 def _kernel(size: int) -> np.ndarray:
