@@ -133,6 +133,26 @@ def test_a_view_that_lost_the_person_is_outvoted(rig):
     assert np.linalg.norm(voted.centre - whole.centre) < 0.03
 
 
+def test_a_looser_share_is_tried_where_the_stricter_hull_holds_no_trunk(rig):
+    """Two of six silhouettes lost the trunk: the hull of all but one view holds none;
+    the shares tried in turn find it, and where the first one does, the second is
+    not asked (the same trunk as with the first alone)."""
+    frame = tilted_frame(0, 0)
+    centre = np.array([0.0, 0.05, 1.15])
+    masks = silhouettes(rig, [ellipsoid_points(centre, frame, [0.18, 0.11, 0.27])])
+    start, radius = centre + 0.04, 0.35
+    whole = hull.find_trunk(rig, rig.names, masks, start, radius)
+    one = 1.0 / len(rig.names)
+    first = hull.find_trunk(rig, rig.names, masks, start, radius, miss_share=one)
+    assert hull.find_trunk(rig, rig.names, masks, start, radius,
+                           miss_share=(one, 2 * one)).centre.tolist() == first.centre.tolist()
+    masks[1] = np.zeros_like(masks[1])
+    masks[3] = np.zeros_like(masks[3])
+    assert hull.find_trunk(rig, rig.names, masks, start, radius, miss_share=one) is None
+    got = hull.find_trunk(rig, rig.names, masks, start, radius, miss_share=(one, 2 * one))
+    assert got is not None and np.linalg.norm(got.centre - whole.centre) < 0.03
+
+
 def test_find_trunk_without_a_person(rig):
     masks = [np.zeros((c.size[1], c.size[0]), np.uint8) for c in rig]
     assert hull.find_trunk(rig, rig.names, masks, np.array([0, 0, 1.0]), 0.35) is None

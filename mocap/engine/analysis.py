@@ -94,7 +94,8 @@ class ViewAnalysis:
         self.hull_part = None
         self.hull_time = 0.0
         self._share_ahead: np.ndarray | None = None  # the next set's share asked here
-        self.hull_miss_share = 0.0  # find_trunk's miss_share, where the child searches it
+        # find_trunk's miss_share(s), where the child searches it
+        self.hull_miss_share: tuple = (0.0,)
 
     def check_frames(self, frames: dict[str, np.ndarray | None]) -> None:
         """Refuse, naming the camera, a frame that is not an (H, W, 3) uint8 image of

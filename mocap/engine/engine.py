@@ -89,7 +89,11 @@ class Engine:
         self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,
                                   self.params.threads, silhouette_params,
                                   self.params.floor_test)
-        self.views.hull_miss_share = self.params.hull_miss_share
+        prm = self.params
+        self.miss_shares = ((prm.hull_miss_share, prm.hull_retry_share)
+                            if prm.hull_retry_share > prm.hull_miss_share
+                            else (prm.hull_miss_share,))
+        self.views.hull_miss_share = self.miss_shares
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = selection.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
@@ -351,7 +355,7 @@ class Engine:
             if trunk_fit is False or known[0] != found:  # not searched, or in other views
                 trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
                                             start, self._trunk_radius(), known=known,
-                                            miss_share=prm.hull_miss_share)
+                                            miss_share=self.miss_shares)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:

@@ -53,6 +53,8 @@ class EngineParams:
         hull_miss_share: the share of the views whose silhouette may rule a point out
             and it still counts as in the trunk's hull (rounded down:
             :func:`mocap.fusion.hull.misses_allowed`; 0, the strict hull).
+        hull_retry_share: where that hull holds no trunk near the last one, the
+            search is tried again with this share (not above ``hull_miss_share``: never).
         trunk_from_head: metres the hull trunk may slide along its axis to where the
             body's lengths put it below the head top (:func:`mocap.fusion.trunk.hull_trunk`;
             0: where the hull's centroid is), less ``trunk_slack`` metres.
@@ -139,6 +141,7 @@ class EngineParams:
     trunk: str = "hull"
     trunk_radius: float = 1.35
     hull_miss_share: float = 0.15
+    hull_retry_share: float = 0.3
     floor_test: bool = True
     trunk_from_head: float = 0.2
     trunk_slack: float = 0.05

@@ -165,7 +165,8 @@ def find_trunk(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], start: np.ndarray,
     radius: float, cell: float = 0.03, cell_z: float = 0.05, iterations: int = 4,
     min_points: int = 30, top_beyond: float = 0.35, top_radius: float = 0.1,
-    known: tuple[Sequence[str], np.ndarray] | None = None, miss_share: float = 0.0,
+    known: tuple[Sequence[str], np.ndarray] | None = None,
+    miss_share: float | Sequence[float] = 0.0,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -182,7 +183,10 @@ def find_trunk(
             :func:`trunk_grid` ``(start, radius, cell, cell_z)``, already sampled (by the
             process that analysed those views); only the other cameras are sampled here.
         miss_share: the share of the views that may rule a hull point out
-            (:func:`misses_allowed`).
+            (:func:`misses_allowed`); a sequence: each tried in turn where the sphere
+            held too few points with the one before (several silhouettes that lost the
+            shirt at once leave no trunk in the stricter hull, and a search that then
+            starts from the silhouettes' centroids slides down the legs).
     """
     grid = trunk_grid(start, radius, cell, cell_z)
     zs = grid.zs
@@ -192,12 +196,25 @@ def find_trunk(
         if rest or known is None else None
     if known is not None:
         misses = known[1] if misses is None else misses + known[1]
-    inside = misses <= misses_allowed(len(names), miss_share)
-    k, r, c = np.nonzero(inside)
-    if len(k) < min_points:
-        return None
-    xy = grid.to_world(np.stack([c, r], axis=1))
-    pts = np.column_stack([xy, np.asarray(zs)[k]])
+    shares = (miss_share,) if np.isscalar(miss_share) else tuple(miss_share)
+    for share in shares:
+        inside = misses <= misses_allowed(len(names), share)
+        k, r, c = np.nonzero(inside)
+        if len(k) < min_points:
+            continue
+        xy = grid.to_world(np.stack([c, r], axis=1))
+        pts = np.column_stack([xy, np.asarray(zs)[k]])
+        fit = _trunk_mode(pts, start, radius, iterations, min_points, top_beyond,
+                          top_radius, cell_z)
+        if fit is not None:
+            return fit
+    return None
+
+
+def _trunk_mode(pts: np.ndarray, start: np.ndarray, radius: float, iterations: int,
+                min_points: int, top_beyond: float, top_radius: float, cell_z: float
+                ) -> Trunk | None:
+    """:func:`find_trunk`'s mean shift over the hull points ``pts`` (N, 3)."""
     centre = np.asarray(start, np.float64)
     r2 = radius * radius
     for _ in range(iterations):
