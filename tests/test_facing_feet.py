@@ -99,3 +99,10 @@ def test_a_track_turned_half_round_is_turned_back_by_the_feet(initial_pose, flip
     else:
         assert off > 90.0, facing
         assert not any(turned)
+
+
+def test_the_feet_are_asked_every_so_many_frames_at_least_one():
+    from mocap.errors import InputError
+
+    with pytest.raises(InputError, match="field 'facing_check_every': expected a whole"):
+        EngineParams(facing_check_every=0)

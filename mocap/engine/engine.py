@@ -281,7 +281,8 @@ class Engine:
         the trunk was turned half round (its facing's sign comes from continuity, and
         one bad frame can hand the track the wrong one): the facing becomes the feet's
         and the track starts again. Frames where no shoe tells leave the count as it
-        is; a frame where the feet agree (within a right angle) clears it."""
+        is; a frame where the feet agree (within a right angle) clears it. Asked every
+        ``facing_check_every`` frames, each answer counting for that many."""
         toes = legs.toe_facing(self.rig, found, [records[n].mask for n in found], mid_hip)
         if toes is None:
             return
@@ -291,7 +292,7 @@ class Engine:
             return
         if cos > np.cos(np.radians(self.params.facing_flip_angle)):
             return
-        self._feet_against += 1
+        self._feet_against += self.params.facing_check_every
         if self._feet_against >= self.params.facing_flip_frames:
             self._feet_against = 0
             self.facing = toes
@@ -364,7 +365,8 @@ class Engine:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
         if self.facing_assumed and np.all(np.isfinite(mid_hip)):
             self._facing_from_feet(found, records, mid_hip)
-        elif prm.facing_flip_frames > 0 and np.all(np.isfinite(mid_hip)):
+        elif prm.facing_flip_frames > 0 and np.all(np.isfinite(mid_hip)) and \
+                self.frame % prm.facing_check_every == 0:
             self._facing_checked_by_feet(found, records, mid_hip, diag)
         if trunk_fit is not None:
             self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)

@@ -100,7 +100,8 @@ class EngineParams:
             ``facing_flip_frames`` frames running (frames where no shoe shows it not
             counted, a frame within a right angle clearing the count), the facing is
             turned to the feet's and the track starts again: a trunk tracked half
-            round never comes back by continuity alone. 0: never.
+            round never comes back by continuity alone. 0: never. The feet are asked
+            every ``facing_check_every`` frames (2-5 ms of the hull each time).
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
@@ -157,6 +158,7 @@ class EngineParams:
     toe_facing_frames: int = 15
     facing_flip_frames: int = 6
     facing_flip_angle: float = 120.0
+    facing_check_every: int = 2
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05
@@ -172,3 +174,6 @@ class EngineParams:
         if self.processes not in (1, 2):
             raise InputError(f"EngineParams: field 'processes': expected 1 or 2, "
                              f"got {self.processes!r}")
+        if not (isinstance(self.facing_check_every, int) and self.facing_check_every >= 1):
+            raise InputError(f"EngineParams: field 'facing_check_every': expected a whole "
+                             f"number of frames >= 1, got {self.facing_check_every!r}")
