@@ -487,30 +487,33 @@ def largest_component(mask: np.ndarray, min_area: float = 0.0, join_px: int = 0,
         return out
     pieces = [i for i in outer if i != k and areas[i] >= min_piece * min_area * mask.size]
     near = _kernel(2 * join_px + 1)
+    h, w = mask.shape
     while pieces:
-        reach = cv2.dilate(out, near)
-        joined = [i for i in pieces if _meets(reach, contours, hierarchy, i)]
+        kept = out.copy()  # what was kept when this round began
+        joined = []
+        for i in pieces:
+            # in a window 2 join_px beyond the piece's box, the dilations that matter
+            # (within join_px of the piece) are exact
+            x, y, bw, bh = cv2.boundingRect(contours[i])
+            x0, y0 = max(0, x - 2 * join_px), max(0, y - 2 * join_px)
+            x1, y1 = min(w, x + bw + 2 * join_px), min(h, y + bh + 2 * join_px)
+            window = kept[y0:y1, x0:x1]
+            if cv2.countNonZero(window) == 0:
+                continue
+            own = np.zeros_like(window)
+            cv2.drawContours(own, contours, i, 255, cv2.FILLED, hierarchy=hierarchy,
+                             maxLevel=1, offset=(-x0, -y0))
+            reach = cv2.dilate(window, near)
+            if cv2.countNonZero(cv2.bitwise_and(own, reach)) == 0:
+                continue
+            gap = cv2.bitwise_and(cv2.dilate(own, near), reach)
+            view = out[y0:y1, x0:x1]
+            cv2.bitwise_or(view, cv2.bitwise_or(own, gap), dst=view)
+            joined.append(i)
         if not joined:
             break
-        for i in joined:
-            piece = np.zeros_like(mask)
-            cv2.drawContours(piece, contours, i, 255, cv2.FILLED, hierarchy=hierarchy,
-                             maxLevel=1)
-            gap = cv2.bitwise_and(cv2.dilate(piece, near), reach)
-            out = cv2.bitwise_or(out, cv2.bitwise_or(piece, gap))
-            pieces.remove(i)
+        pieces = [i for i in pieces if i not in joined]
     return out
-
-
-def _meets(reach: np.ndarray, contours, hierarchy, i: int) -> bool:
-    """Whether region ``i`` meets ``reach``'s nonzero pixels (its bounding box first:
-    most regions are far)."""
-    x, y, w, h = cv2.boundingRect(contours[i])
-    if not reach[y : y + h, x : x + w].any():
-        return False
-    own = np.zeros((h, w), np.uint8)
-    cv2.drawContours(own, contours, i, 255, cv2.FILLED, offset=(-x, -y))
-    return cv2.countNonZero(cv2.bitwise_and(own, reach[y : y + h, x : x + w])) > 0
 
 
 def _kernel(size: int) -> np.ndarray:
