@@ -55,6 +55,8 @@ class EngineParams:
             :func:`mocap.fusion.hull.misses_allowed`; 0, the strict hull).
         hull_retry_share: where that hull holds no trunk near the last one, the
             search is tried again with this share (not above ``hull_miss_share``: never).
+            On varieties 1-16 (kick, 4 s) the mean of the pooled medians 112 -> 106 mm
+            (variety 6, whose torso slid to the floor, 169 -> 72; the others unchanged).
         trunk_from_head: metres the hull trunk may slide along its axis to where the
             body's lengths put it below the head top (:func:`mocap.fusion.trunk.hull_trunk`;
             0: where the hull's centroid is), less ``trunk_slack`` metres.
@@ -102,6 +104,9 @@ class EngineParams:
             turned to the feet's and the track starts again: a trunk tracked half
             round never comes back by continuity alone. 0: never. The feet are asked
             every ``facing_check_every`` frames (2-5 ms of the hull each time).
+            Chosen on studio varieties 1-16 (kick, 4 s; never on 1000 and up): the
+            mean of the takes' pooled medians 119 -> 112 mm (every frame), 106.4 ->
+            105.7 (every second frame); the own look within 3 mm.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or

@@ -59,12 +59,16 @@ class SilhouetteParams:
             where the single-pixel test is sure anyway.
         clip: a background pixel with a channel at or above this level (dilated by
             two pixels) is clipped: no fine colour test there.
+        join_px: regions within this many pixels of the largest one join it, the gap
+            between them filled (:func:`largest_component`); 0: the largest alone.
 
     ``fine_k`` and ``fine_erode`` were chosen on studio varieties 1-16 (kick, 4 s;
     never on 1000 and up), by the engine's pooled median there, and on the studio's own
     look (20 s takes): 4 or 5 noise multiples found more on the varieties but let mp4
     ringing at the edges move the own look's kick left hand (p95 60 -> 354-480 mm); an
-    erosion of 5 lowered its knees by 10 mm in four seeds.
+    erosion of 5 lowered its knees by 10 mm in four seeds. ``join_px`` was chosen on the
+    same varieties against 5 and 13 (median of the pooled medians 56.5 mm alone, 56.0,
+    55.8 and 55.9; the mean 121, 125, 119 and 116), the own look within 3 mm.
     """
 
     chroma: float = 18.0
