@@ -34,6 +34,7 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
+from mocap.engine import facing as facing_mod
 from mocap.engine.analysis import ViewAnalysis
 from mocap.engine.params import LIMB_METHODS, TRUNK_METHODS, EngineParams  # noqa: F401 (re-exported)
 from mocap.engine.records import Diagnostics, rig_hints
@@ -99,9 +100,7 @@ class Engine:
         self.previous: np.ndarray | None = None  # (14, 3)
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
-        self.facing_assumed = True  # the arc's guess, until the feet say which way
-        self._assumed_since = 0
-        self._feet_against = 0  # frames running the feet point against the facing
+        self.feet = facing_mod.FeetFacing(self.params)  # the feet's word on the facing
         self.identity = identity.IdentityCheck(self.params.identity_frames)
         self.missed = 0
         self.unseen = 0  # frames in a row with nobody in two side views
@@ -257,47 +256,27 @@ class Engine:
             identity.swap_labels(pos, conf, diag.views, names, idx, [JI[n] for n in also])
             diag.swapped.append(pair)
 
-    def _facing_from_feet(self, found, records, mid_hip: np.ndarray) -> None:
-        """While the facing is the arc's guess (the first ``toe_facing_frames`` frames
-        of a track, or of one after nobody was in view), take it from the way the feet
-        point (:func:`mocap.fusion.legs.toe_facing`): a rig all around the person has
-        no arc to face. A track already under way that turns out to face the other way
-        starts again."""
-        if self.frame - self._assumed_since >= self.params.toe_facing_frames:
-            self.facing_assumed = False
-            return
-        toes = legs.toe_facing(self.rig, found, [records[n].mask for n in found], mid_hip)
-        if toes is None:
-            return
-        if toes @ self.facing < 0 and self.previous is not None:
+    @property
+    def facing_assumed(self) -> bool:
+        """Whether the facing is still the arc's guess
+        (:class:`mocap.engine.facing.FeetFacing`)."""
+        return self.feet.assumed
+
+    def _facing_from_feet(self, found, records, mid_hip: np.ndarray,
+                          diag: Diagnostics) -> None:
+        """The feet's word on the facing (:meth:`mocap.engine.facing.FeetFacing.step`).
+        A track already under way whose first facing from the feet is the other way,
+        or that the feet turn back, starts again."""
+        toes, what = self.feet.step(self.rig, found, [records[n].mask for n in found],
+                                    mid_hip, self.facing, self.frame)
+        if what == facing_mod.FROM_FEET and toes @ self.facing < 0 and \
+                self.previous is not None:
             self.previous = None
             self.velocity = np.zeros_like(self.velocity)
-        self.facing, self.facing_assumed = toes, False
-
-    def _facing_checked_by_feet(self, found, records, mid_hip: np.ndarray,
-                                diag: Diagnostics) -> None:
-        """Once the track is under way: where the feet have pointed against the facing
-        (more than ``facing_flip_angle`` off) for ``facing_flip_frames`` frames running,
-        the trunk was turned half round (its facing's sign comes from continuity, and
-        one bad frame can hand the track the wrong one): the facing becomes the feet's
-        and the track starts again. Frames where no shoe tells leave the count as it
-        is; a frame where the feet agree (within a right angle) clears it. Asked every
-        ``facing_check_every`` frames, each answer counting for that many."""
-        toes = legs.toe_facing(self.rig, found, [records[n].mask for n in found], mid_hip)
-        if toes is None:
-            return
-        cos = float(toes @ self.facing)
-        if cos > 0.0:
-            self._feet_against = 0
-            return
-        if cos > np.cos(np.radians(self.params.facing_flip_angle)):
-            return
-        self._feet_against += self.params.facing_check_every
-        if self._feet_against >= self.params.facing_flip_frames:
-            self._feet_against = 0
-            self.facing = toes
+        elif what == facing_mod.TURNED:
             self.reset()
             diag.swapped.append("facing")
+        self.facing = toes
 
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
@@ -315,7 +294,7 @@ class Engine:
             # nobody in view for a while: the facing from before is stale; the person
             # is taken to come back facing the arc, as they stood in the initial pose
             self.facing = self.arc_direction.copy()
-            self.facing_assumed, self._assumed_since = True, self.frame
+            self.feet.guess(self.frame)
         self.unseen = 0
         found = [c.name for c in rig if c.name in records and records[c.name].found]
         prev = self.previous
@@ -363,11 +342,8 @@ class Engine:
             mid_hip = centroids_mid_hip()
         if trunk_fit is not None:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
-        if self.facing_assumed and np.all(np.isfinite(mid_hip)):
-            self._facing_from_feet(found, records, mid_hip)
-        elif prm.facing_flip_frames > 0 and np.all(np.isfinite(mid_hip)) and \
-                self.frame % prm.facing_check_every == 0:
-            self._facing_checked_by_feet(found, records, mid_hip, diag)
+        if np.all(np.isfinite(mid_hip)):
+            self._facing_from_feet(found, records, mid_hip, diag)
         if trunk_fit is not None:
             self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)
         elif top_rec is not None:
