@@ -197,8 +197,13 @@ def find_trunk(
     if known is not None:
         misses = known[1] if misses is None else misses + known[1]
     shares = (miss_share,) if np.isscalar(miss_share) else tuple(miss_share)
+    tried: set[int] = set()
     for share in shares:
-        inside = misses <= misses_allowed(len(names), share)
+        allowed = misses_allowed(len(names), share)
+        if allowed in tried:  # (few views: the looser share rounds to the same hull)
+            continue
+        tried.add(allowed)
+        inside = misses <= allowed
         k, r, c = np.nonzero(inside)
         if len(k) < min_points:
             continue
