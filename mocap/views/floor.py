@@ -23,6 +23,12 @@ whole image) and the spread of that ratio, from which
 far outside the rig, or not at all (walls, ceiling), and a top camera's steep rays get
 no verdict: there the single-image rule stands.
 
+The same blocks also say where the other views see the person in front of a wall:
+:mod:`mocap.views.agreement` carves the others' coarse hull from them, and a block of
+this view in front of it that differs weakly is a ``HULL`` block (a shirt of the
+wall's colour, lost here and plain to the others), filled by
+:func:`mocap.views.silhouette.judged`.
+
 The converse (a pixel darker than any shadow, whose floor point two other views see
 darkened too, is a shadow) was measured and is not used: a dark-trousered person's
 floor points at the feet are what the other views see hidden or in the person's own
@@ -38,16 +44,20 @@ import cv2
 import numpy as np
 
 from mocap.model.rig import Camera, Rig
+from mocap.views import agreement
 
 _ONES = np.ones((1, 3), np.float32)
 
-STEP = 4
+STEP = agreement.STEP
 """Block size, pixels: the cross-view test works on a grid of STEP x STEP blocks."""
 
-UNKNOWN, PERSON = 0, 2
+UNKNOWN = 0
+HULL = 1
+PERSON = 2
 """Block verdicts: nothing said (no floor behind the block, no view to ask, or every
-view that sees its floor point sees it differ); a floor patch that some other view
-sees empty."""
+view that sees its floor point sees it differ); a block that differs weakly in front
+of the other views' hull (:mod:`mocap.views.agreement`); a floor patch that some other
+view sees empty."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +65,7 @@ class Verdict:
     """The other views' word on one view's darker pixels, for one frame.
 
     Attributes:
-        blocks: (ceil(H / STEP), ceil(W / STEP)) uint8, UNKNOWN / PERSON.
+        blocks: (ceil(H / STEP), ceil(W / STEP)) uint8, UNKNOWN / HULL / PERSON.
         gain: the image's median brightness ratio to its background.
         spread: robust spread of the brightness ratio over the image.
     """
@@ -102,16 +112,23 @@ class FloorTest:
             typical colour noise.
         reach: floor points farther than this (metres) from the rig's centre get no
             verdict (default: the farthest camera's distance).
+        weak_chroma, weak_bright: a block differs weakly
+            (:func:`~mocap.views.agreement.weak_blocks`) beyond these multiples of the
+            blocks' median colour distortion and of their brightness ratio's spread;
+            ``weak_chroma`` 0: no ``HULL`` verdicts.
     """
 
-    STEEP = float(np.sin(np.radians(60.0)))
+    STEEP = agreement.STEEP
     """Rays steeper than 60 degrees below the horizon (a top camera's) meet the floor
     beneath the person, which the others see hidden or in the person's shadow: no
     verdict there."""
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray], margin: float = 0.03,
-                 chroma_k: float = 3.0, reach: float | None = None) -> None:
+                 chroma_k: float = 3.0, reach: float | None = None, weak_chroma: float = 2.5,
+                 weak_bright: float = 3.0) -> None:
         self.rig, self.margin, self.chroma_k = rig, margin, chroma_k
+        self.weak = (weak_chroma, weak_bright)
+        self.votes = agreement.HullVotes(rig, set(plates)) if weak_chroma > 0 else None
         self.reach = reach if reach is not None else max(
             float(np.linalg.norm(c.center[:2])) for c in rig)
         self._plates, self._inv, self._sub = {}, {}, {}
@@ -150,12 +167,14 @@ class FloorTest:
         marks = {name: self.marks(name, image) for name, image in images.items()
                  if image is not None}
         differs = {name: m[0] for name, m in marks.items()}
-        return {name: self.verdict(name, m, differs) for name, m in marks.items()}
+        counts = self.votes.counts(differs) if self.votes is not None else None
+        return {name: self.verdict(name, m, differs, counts) for name, m in marks.items()}
 
-    def marks(self, name: str, image: np.ndarray) -> tuple[np.ndarray, float, float]:
+    def marks(self, name: str, image: np.ndarray) -> tuple:
         """One view's own half of the test: its blocks that differ from the background
-        (uint8, 255 = differs, dilated by a shadow's soft edge) and the frame's gain and
-        its spread. A camera node sends the blocks to the others (a few kB)."""
+        (uint8, 255 = differs, dilated by a shadow's soft edge), the frame's gain and
+        its spread, and its blocks that differ weakly (uint8, or None without ``HULL``
+        verdicts). A camera node sends the first to the others (a few kB)."""
         small = _small(image)
         alpha, chroma2 = _ratio(small, self._plates[name], self._inv[name])
         a_sub, c_sub = _ratio(image[3::7, 3::7].astype(np.float32) + 1.0, *self._sub[name])
@@ -167,13 +186,18 @@ class FloorTest:
         darker = alpha < gain * (1.0 - max(self.margin, 3.0 * spread))
         other = chroma2 > self.chroma_k**2 * noise
         d = (darker | other | (alpha > gain * 1.25)).astype(np.uint8) * 255
-        return cv2.dilate(d, np.ones((5, 5), np.uint8)), gain, spread  # a shadow's soft edge
+        weak = (agreement.weak_blocks(alpha, chroma2, gain, *self.weak)
+                if self.votes is not None else None)
+        # (dilated: a shadow's soft edge)
+        return cv2.dilate(d, np.ones((5, 5), np.uint8)), gain, spread, weak
 
-    def verdict(self, name: str, marks: tuple[np.ndarray, float, float],
-                differs: Mapping[str, np.ndarray]) -> Verdict:
+    def verdict(self, name: str, marks: tuple, differs: Mapping[str, np.ndarray],
+                counts: tuple | None = None) -> Verdict:
         """One view's verdict from its own :meth:`marks` and the other views' blocks
-        (``differs``: camera -> blocks; a view missing there gives no word)."""
-        own, gain, spread = marks
+        (``differs``: camera -> blocks; a view missing there gives no word).
+        ``counts``: :meth:`mocap.views.agreement.HullVotes.counts` of ``differs``, when
+        already taken."""
+        own, gain, spread, weak = marks
         floor = self._floor[name]
         contra = np.zeros(floor.shape, bool)
         for other, (mx, my) in self._maps[name].items():
@@ -184,4 +208,8 @@ class FloorTest:
             contra |= seen == 0
         # only where this view itself differs: the rest is background to begin with
         blocks = np.where(floor & contra & (own > 0), np.uint8(PERSON), np.uint8(UNKNOWN))
+        if weak is not None and self.votes is not None:
+            hull = self.votes.others_hull(name, differs, counts)
+            if hull is not None:
+                blocks[hull & (weak > 0) & (blocks == UNKNOWN)] = HULL
         return Verdict(blocks, gain, spread)

@@ -26,8 +26,9 @@ import cv2
 import numpy as np
 
 from mocap.errors import InputError
+from mocap.views import agreement
 from mocap.views.fine import FineTest
-from mocap.views.floor import PERSON, STEP, Verdict
+from mocap.views.floor import HULL, PERSON, STEP, Verdict
 from mocap.views.regions import largest_component
 
 
@@ -258,11 +259,12 @@ def _test(image, back, inv_norm2, params, s: Scratch, key: str) -> np.ndarray:
 def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict: Verdict,
            scratch: Scratch | None = None, roi: tuple[int, int, int, int] | None = None,
            boxes: ColourBoxes | None = None) -> np.ndarray:
-    """:func:`foreground` with the other views' word on darker pixels: in the blocks the
-    other views call the person's (``PERSON``), a pixel darker than its background
-    beyond ``params.margin`` (after the frame's gain) is foreground too, whatever its
-    colour. The single-image test decides every other pixel, and only these blocks'
-    pixels get the extra floating-point test.
+    """:func:`foreground` with the other views' word: the large pieces of ``HULL``
+    blocks it left out are foreground (:func:`mocap.views.agreement.filled`); in the
+    blocks the other views call the person's (``PERSON``), a pixel darker than its
+    background beyond ``params.margin`` (after the frame's gain) is foreground too,
+    whatever its colour. The single-image test decides every other pixel, and only the
+    ``PERSON`` blocks' pixels get the extra floating-point test.
 
     Args:
         verdict: this view's :class:`~mocap.views.floor.Verdict` for this frame.
@@ -273,6 +275,7 @@ def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict:
     s = scratch or Scratch()
     x0, y0, x1, y1 = roi if roi is not None else (0, 0, image.shape[1], image.shape[0])
     fg = foreground(image, bg, params, s, (x0, y0, x1, y1), boxes)
+    fg = agreement.filled(fg, verdict.blocks == HULL, (x0, y0, x1, y1))
     h, w = fg.shape
     by0, bx0 = y0 // STEP, x0 // STEP
     blocks = verdict.blocks[by0 : -(-y1 // STEP), bx0 : -(-x1 // STEP)] == PERSON
