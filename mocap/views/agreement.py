@@ -137,6 +137,11 @@ class HullVotes:
             dist = float(np.linalg.norm(cam.center - np.array([*centre, 1.0])))
             self.kernel[cam.name] = _ellipse(max(3, int(np.ceil(fx * cell / dist / STEP) + 1) | 1))
 
+    def fills(self, name: str) -> bool:
+        """Whether camera ``name`` gets the others' hull (:meth:`others_hull`): one of
+        ``names``, and not steep."""
+        return name in self.kernel
+
     def counts(self, differs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """((N,) views that see each lattice point differ, (N,) views that see it), over
         the cameras in ``differs`` (camera -> its blocks, 255 = differs)."""
@@ -157,7 +162,7 @@ class HullVotes:
         hull (each point drawn as large as a lattice cell is there); None for a steep
         camera (:data:`STEEP`). ``counts``: this frame set's :meth:`counts`, when
         already taken."""
-        if name not in self.kernel:
+        if not self.fills(name):
             return None
         votes, seen = counts if counts is not None else self.counts(differs)
         idx = self.index[name]

@@ -173,8 +173,8 @@ class FloorTest:
     def marks(self, name: str, image: np.ndarray) -> tuple:
         """One view's own half of the test: its blocks that differ from the background
         (uint8, 255 = differs, dilated by a shadow's soft edge), the frame's gain and
-        its spread, and its blocks that differ weakly (uint8, or None without ``HULL``
-        verdicts). A camera node sends the first to the others (a few kB)."""
+        its spread, and its blocks that differ weakly (uint8, or None where it gets no
+        ``HULL`` verdicts). A camera node sends the first to the others (a few kB)."""
         small = _small(image)
         alpha, chroma2 = _ratio(small, self._plates[name], self._inv[name])
         a_sub, c_sub = _ratio(image[3::7, 3::7].astype(np.float32) + 1.0, *self._sub[name])
@@ -187,7 +187,7 @@ class FloorTest:
         other = chroma2 > self.chroma_k**2 * noise
         d = (darker | other | (alpha > gain * 1.25)).astype(np.uint8) * 255
         weak = (agreement.weak_blocks(alpha, chroma2, gain, *self.weak)
-                if self.votes is not None else None)
+                if self.votes is not None and self.votes.fills(name) else None)
         # (dilated: a shadow's soft edge)
         return cv2.dilate(d, np.ones((5, 5), np.uint8)), gain, spread, weak
 
