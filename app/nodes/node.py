@@ -349,6 +349,12 @@ class CameraNode:
 
     def close(self) -> None:
         self._stop.set()
+        clock = self._clock_thread
+        if clock is not None and clock is not threading.current_thread():
+            # (a daemon thread still inside the session's query when the interpreter
+            # ends is stopped in native code: the process aborted, "exception not
+            # rethrown", once in a test run after its work was done)
+            clock.join(timeout=3.0)
         for token in (self._floors_token, self._token):
             if token is not None:
                 token.undeclare()
