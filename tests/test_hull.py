@@ -246,3 +246,25 @@ def test_the_trunk_slides_to_where_the_head_puts_it():
     assert abs(0.5 * (hip + sh)[2] - torso[2] - 0.06) < 1e-9
     hip, sh, _ = hull_trunk(fit, body, np.full(3, np.nan), from_head=0.2)  # no head
     assert abs(0.5 * (hip + sh)[2] - torso[2] - 0.1) < 1e-9
+
+
+def test_a_head_off_the_axis_is_still_a_neck_from_the_shoulders():
+    """A bent neck puts the head top 0.1 m before the trunk's axis, as far from the
+    mid-shoulder point as ever: the torso stays where the hull put it (the plain sum of
+    the lengths along the axis would slide it 20 mm down), and slides from there as
+    before when the hull's centroid is high."""
+    from mocap.fusion.trunk import hull_trunk
+    from mocap.model import Body
+
+    body = Body.default()
+    torso = np.array([0.0, 0.0, body.torso_height])
+    neck = body.head_top_above_shoulders
+    head = torso + [0.1, 0.0, body.shoulder_height + np.sqrt(neck**2 - 0.1**2)]
+    up, across = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    fit = hull.Trunk(torso, up, across, 1.5, 500)
+    hip, _, _ = hull_trunk(fit, body, head, from_head=0.2)
+    np.testing.assert_allclose(hip, torso - [0.0, 0.0, body.shoulder_height], atol=1e-9)
+    high = hull.Trunk(torso + [0.0, 0.0, 0.05], up, across, 1.5, 500)
+    hip, _, _ = hull_trunk(high, body, head, from_head=0.2)
+    # (the head is nearer the raised centre's axis point: off the same, along it 5 cm less)
+    np.testing.assert_allclose(hip, torso - [0.0, 0.0, body.shoulder_height], atol=1e-9)

@@ -59,7 +59,13 @@ class EngineParams:
             (variety 6, whose torso slid to the floor, 169 -> 72; the others unchanged).
         trunk_from_head: metres the hull trunk may slide along its axis to where the
             body's lengths put it below the head top (:func:`mocap.fusion.trunk.hull_trunk`;
-            0: where the hull's centroid is), less ``trunk_slack`` metres.
+            0: where the hull's centroid is), less ``trunk_slack`` metres. The slack
+            was 0.05 until the head's distance from the mid-shoulder point was taken
+            whichever way the neck bends (before, along the axis only): then, on
+            varieties 1-16 and 17-32 (kick, 4 s), the median of the pooled medians
+            59.6 -> 48.0 and 63.8 -> 46.7 mm (torso 46 -> 20 and 48 -> 23 mm: the
+            hull's centroid had sat 35-48 mm above it); a slack of 0.02 gave 52.3 on
+            1-16 (torso 28).
 
     ``hull_miss_share``, ``trunk_from_head`` and ``trunk_slack`` were chosen on studio
     varieties 11-14 (walk and kick, 4 s; never on 1000 and up) and the studio's own look
@@ -150,7 +156,7 @@ class EngineParams:
     hull_retry_share: float = 0.3
     floor_test: bool = True
     trunk_from_head: float = 0.2
-    trunk_slack: float = 0.05
+    trunk_slack: float = 0.0
     flat_below: float = 1.1
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35

@@ -71,14 +71,24 @@ def hull_trunk(fit: Trunk, body: Body, head: np.ndarray, from_head: float = 0.0,
     nearer in punches).
 
     With ``from_head`` > 0 and the head known, the torso slides along the hull's axis
-    (by at most ``from_head`` metres) towards where the body's lengths put it below the
-    head top, less ``slack`` (a bent neck or a lean puts the head off the axis by a few
-    centimetres): the hull's centroid is where the hull's mass is, which a heavy chest,
-    a silhouette that lost the legs or a rig that carves the hull unevenly moves."""
+    (by at most ``from_head`` metres) to where the body's lengths put it below the head
+    top, less ``slack``: the hull's centroid is where the hull's mass is, which a heavy
+    chest, the upper arms beside it, a silhouette that lost the legs or a rig that
+    carves the hull unevenly moves (measured on studio varieties 1-16: 35-48 mm above
+    the torso, while the head top was within 4 mm of its height). The head top is
+    ``head_top_above_shoulders`` from the mid-shoulder point whichever way the neck
+    bends, so a head off the axis by ``off`` is ``sqrt(neck**2 - off**2)`` above it
+    along the axis, not ``neck`` (in the studio's high kick, a curved spine puts the
+    true head top up to 220 mm off the axis and 140 mm nearer along it than the plain
+    sum of the lengths; the square root gives 130 mm there)."""
     centre, up = fit.centre, fit.up
     if np.all(np.isfinite(head)):
         if from_head > 0:
-            s = (head - centre) @ up - (body.shoulder_height + body.head_top_above_shoulders)
+            d = head - centre
+            along = float(d @ up)
+            off = float(np.linalg.norm(d - along * up))
+            neck = body.head_top_above_shoulders
+            s = along - body.shoulder_height - np.sqrt(max(neck * neck - off * off, 0.0))
             s = np.sign(s) * max(abs(s) - slack, 0.0)
             centre = centre + up * float(np.clip(s, -from_head, from_head))
         to_head = head - centre
