@@ -63,8 +63,8 @@ class EngineParams:
             was 0.05 until the head's distance from the mid-shoulder point was taken
             whichever way the neck bends (before, along the axis only): then, on
             varieties 1-16 and 17-32 (kick, 4 s), the median of the pooled medians
-            59.6 -> 48.0 and 63.8 -> 46.7 mm (torso 46 -> 20 and 48 -> 23 mm: the
-            hull's centroid had sat 35-48 mm above it); a slack of 0.02 gave 52.3 on
+            59.6 -> 48.0 and 63.8 -> 46.7 mm (torso 46 -> 20 and 48 -> 23 mm: it had
+            sat 34 mm high, median over the frames of 1-16); a slack of 0.02 gave 52.3 on
             1-16 (torso 28).
 
     ``hull_miss_share``, ``trunk_from_head`` and ``trunk_slack`` were chosen on studio

@@ -74,8 +74,9 @@ def hull_trunk(fit: Trunk, body: Body, head: np.ndarray, from_head: float = 0.0,
     (by at most ``from_head`` metres) to where the body's lengths put it below the head
     top, less ``slack``: the hull's centroid is where the hull's mass is, which a heavy
     chest, the upper arms beside it, a silhouette that lost the legs or a rig that
-    carves the hull unevenly moves (measured on studio varieties 1-16: 35-48 mm above
-    the torso, while the head top was within 4 mm of its height). The head top is
+    carves the hull unevenly moves (on studio varieties 1-16, with a slack of 5 cm, the
+    torso sat 34 mm high, the median over the frames, while the head top was within
+    4 mm of its height on 15 of the 16 takes). The head top is
     ``head_top_above_shoulders`` from the mid-shoulder point whichever way the neck
     bends, so a head off the axis by ``off`` is ``sqrt(neck**2 - off**2)`` above it
     along the axis, not ``neck`` (in the studio's high kick, a curved spine puts the
