@@ -385,3 +385,67 @@ def test_crossed_hands_change_labels_only_far_nearer_their_priors():
     assert not crossed(hands, near, reach, 0.3)  # no clear gain
     far = ((np.array([0.0, 0.18, 1.4]), 0.8), (np.array([0.0, -0.18, 1.4]), 0.1))
     assert not crossed(hands, (a, b), far, 0.3)  # b beyond the right hand's reach
+
+
+def _leg_silhouettes(rig, segments, width_m=0.12):
+    """Each camera's mask of 3D segments drawn as thick lines (a leg's bones)."""
+    import cv2
+
+    masks = []
+    for cam in rig:
+        m = np.zeros((cam.size[1], cam.size[0]), np.uint8)
+        for a, b in segments:
+            pts = np.linspace(a, b, 40)
+            px = rig.project(pts, [cam.name])[0]
+            depth = np.linalg.norm(pts - cam.center, axis=1)
+            for (x, y), d in zip(px, depth, strict=True):
+                if np.isfinite(x) and np.isfinite(y):
+                    r = max(2, int(round(cam.K[0, 0] * width_m / 2 / d)))
+                    cv2.circle(m, (int(round(x)), int(round(y))), r, 255, -1)
+        masks.append(m)
+    return masks
+
+
+def test_a_pointed_toe_still_finds_its_knee():
+    """A kick's leg with the toe pointed: the toe tip 0.59 m from the knee, not the
+    body's 0.51 (foot flat), and the hip to the toe farther than thigh and shank
+    reach, so the flat-foot circle is a straight leg. The knee's circles for the
+    ankle's turns find the bent knee; without them it lands on the straight line."""
+    from mocap.engine import EngineParams
+    from mocap.fusion import legs
+    from mocap.fusion.limbs import SilhouetteSet
+    from mocap.model import Body
+    from mocap.model.pose import J
+
+    rig, body = _pair_rig(), Body.default()
+    hip = np.array([0.1, 0.0, 0.92])
+    knee = hip + body.thigh * np.array([0.0, np.sin(0.5), -np.cos(0.5)])  # thigh forward
+    toe = knee + 0.59 * np.array([0.0, np.sin(0.1), -np.cos(0.1)])
+    assert np.linalg.norm(toe - hip) > body.thigh + body.shank
+    sils = SilhouetteSet(rig, rig.names, _leg_silhouettes(rig, [(hip, knee), (knee, toe)]))
+    pos = np.full((14, 3), np.nan)
+    pos[J["r_hip"]], pos[J["r_foot"]] = hip, toe
+    k, facing, prm = legs.KNEES[1], np.array([0.0, 1.0, 0.0]), EngineParams()
+    found, _, _ = legs.limb_joint(k, body, pos, None, facing, "bones", sils,
+                                  (prm.ankle_turns, prm.ankle_cost))
+    assert np.linalg.norm(found - knee) < 0.05  # (the circles are 3-5 cm apart)
+    straight, _, _ = legs.limb_joint(k, body, pos, None, facing, "bones", sils)
+    assert np.linalg.norm(straight - knee) > 0.09
+
+
+def test_knee_to_toe_lengths_span_the_ankles_turns():
+    from mocap.engine import EngineParams
+    from mocap.fusion.legs import knee_toe_lengths
+    from mocap.model import Body
+
+    body, prm = Body.default(), EngineParams()
+    turns = prm.ankle_turns
+    got = knee_toe_lengths(body, turns, prm.ankle_cost)
+    assert len(got) == len(turns)
+    lengths = [g[0] for g in got]
+    # pointed (plantar flexion) is longer than the flat foot's shank, flexed up shorter
+    assert all(x > body.shank for x, t in zip(lengths, turns, strict=True) if t < 0)
+    assert all(x < body.shank for x, t in zip(lengths, turns, strict=True) if t > 0)
+    assert max(lengths) < body.lower_leg + body.foot  # no longer than the leg's bones
+    assert max(g[1] for g in got) == pytest.approx(prm.ankle_cost)
+    assert knee_toe_lengths(body, (), 0.1) == []

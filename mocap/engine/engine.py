@@ -395,7 +395,7 @@ class Engine:
         feet_idx = [JI["l_foot"], JI["r_foot"]]
         job = {
             "found": found, "pos": pos.copy(), "previous": prev, "facing": self.facing,
-            "method": prm.limb_method,
+            "method": prm.limb_method, "ankle": (prm.ankle_turns, prm.ankle_cost),
             "views": (diag.views.get("l_foot", []), diag.views.get("r_foot", [])),
             "side": side_found,
             "floor": side_found + ([self.top.name] if top_rec is not None else []),

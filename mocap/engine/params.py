@@ -22,6 +22,14 @@ class EngineParams:
             ``"ik"`` (analytic IK, the baseline). ``"bones"`` is the default: on studio
             takes of kick, walk, punch and dance_a (``kickcap eval``) its elbows and
             knees came out nearer the truth than the paper's arc midpoint.
+        ankle_turns: the ankle's turns, degrees from its rest (plantar flexion negative:
+            the toe pointed), whose circles a knee is searched on too
+            (:func:`mocap.fusion.legs.knee_toe_lengths`); () searches the flat foot's
+            only. On the tuning varieties' kicks (1-16, 17-32) the knees' medians came
+            74/72 -> 60/60 and 63/68 -> 60/60 mm.
+        ankle_cost: what the farthest of ``ankle_turns`` costs a knee candidate (a share
+            of its bone samples; nearer turns in proportion); 0.05 and 0.2 measured worse
+            than 0.1.
         hand_rule_width: the hand rule's threshold, in shoulder widths.
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
@@ -140,6 +148,8 @@ class EngineParams:
     """
 
     limb_method: str = "bones"
+    ankle_turns: tuple = (-50.0, -30.0, -15.0, 15.0, 35.0)
+    ankle_cost: float = 0.1
     hand_rule_width: float = 1.0
     max_stereo_error: float = 12.0
     lost_after: int = 3

@@ -233,15 +233,46 @@ def toe_tips(
     return out
 
 
+HEEL_SHARE = 0.25
+"""The share of the foot's length behind the ankle joint (anatomy: the ankle sits
+above the back quarter of the foot)."""
+
+
+def knee_toe_lengths(body: Body, turns: Sequence[float], cost: float
+                     ) -> list[tuple[float, float]]:
+    """(knee to toe tip, cost) for each of the ankle's ``turns`` (degrees from its rest,
+    plantar flexion negative: the toe pointed, up to ~10 cm farther from the knee than
+    the body's ``shank``; the ankle's range is about 50 degrees down and 20-35 up): the
+    toe tip turning about the ankle, which is ``lower_leg`` below the knee, at a fixed
+    distance in front of it (from ``foot``, :data:`HEEL_SHARE` and ``ankle_height``); at
+    the ankle's rest the knee to toe tip is ``shank``, which sets the rest angle. The
+    farthest turn costs ``cost``, nearer ones in proportion."""
+    if not turns:
+        return []
+    ll = body.lower_leg
+    a = float(np.hypot((1.0 - HEEL_SHARE) * body.foot, body.ankle_height))
+    cos0 = np.clip((body.shank**2 - ll * ll - a * a) / (2 * ll * a), -1.0, 1.0)
+    phi0 = np.degrees(np.arccos(cos0))  # between the shank's line and ankle -> toe
+    far = max(abs(t) for t in turns)
+    out = []
+    for turn in turns:
+        phi = np.radians(np.clip(phi0 + turn, 0.0, 180.0))
+        out.append((float(np.sqrt(ll * ll + a * a + 2 * ll * a * np.cos(phi))),
+                    cost * abs(turn) / far))
+    return out
+
+
 def limb_joint(
     k: int, body: Body, pos: np.ndarray,
     previous: np.ndarray | None, facing: np.ndarray, method: str,
-    sils: limbs.SilhouetteSet,
+    sils: limbs.SilhouetteSet, ankle: tuple[Sequence[float], float] = ((), 0.0),
 ) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Elbow or knee ``k`` (a row of LIMB_CHAINS) from its root and tip in ``pos``
     ((14, 3) metres, world frame): (joint (3,),
     confidence factor in [0, 1], IK joint (3,)), metres, world frame; None when the
-    root or tip is unknown."""
+    root or tip is unknown. ``ankle``: ``(turns, cost)`` of
+    :func:`knee_toe_lengths`, the knees' other circles (``EngineParams.ankle_turns``,
+    ``ankle_cost``); none by default."""
     joint, root, tip, f1, f2 = LIMB_CHAINS[k]
     r, h = pos[JI[root]], pos[JI[tip]]
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
@@ -256,7 +287,11 @@ def limb_joint(
     if method == "paper":
         j, ok = limbs.search_arc_paper(circle, p_prev, sils, fallback=ik)
         return j, 0.8 if ok else 0.3, ik
-    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils, anchor=ik)
+    others = ()
+    if k in KNEES:  # the toe tip turns about the ankle: more circles
+        others = [(limbs.limb_circle(r, h, body.thigh, length), cost)
+                  for length, cost in knee_toe_lengths(body, *ankle)]
+    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils, anchor=ik, others=others)
     return j, 0.3 + 0.6 * score, ik
 
 
@@ -269,7 +304,8 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
     if sils is None:
         sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
     pos = job["pos"]
-    knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils)
+    knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils,
+                           job.get("ankle", ((), 0.0)))
              for k in KNEES}
     hips = 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]])
     feet = toe_tips(rig, masks, pos[[JI[f] for f in FEET]], job["facing"], job["views"],

@@ -205,6 +205,8 @@ def search_bone_lines(
     smoothness: float = 0.15,
     anchor: np.ndarray | None = None,
     anchor_weight: float = 0.2,
+    others: Sequence[tuple[LimbCircle, float]] = (),
+    others_step: float = np.radians(15.0),
 ) -> tuple[np.ndarray, float]:
     """The paper's future work: score each candidate over the whole circle by how much
     of its two bone lines (root-joint, joint-tip) lies inside the silhouettes, with a
@@ -212,31 +214,52 @@ def search_bone_lines(
     ``anchor`` (the analytic-IK joint: how elbows and knees usually bend), each losing
     its weight per half turn away; of the best, the middle of the plateau.
 
+    ``others``: more circles about the same axis (a far segment of another length: a
+    knee whose ankle bends), each with a cost taken off its candidates' totals, searched
+    at ``others_step``; the best candidate over all the circles wins.
+
     Returns:
         joint (3,) float64 metres world and its score in [0, 1] (share of bone samples
         inside all silhouettes).
     """
-    if circle.radius < 1e-4:
+    if circle.radius < 1e-4 and not others:
         return circle.center.copy(), 1.0
-    angles = np.arange(-np.pi, np.pi, step)
-    joints = circle.points(angles)  # (K, 3)
+    circles = [(circle, 0.0, np.arange(-np.pi, np.pi, step))]
+    if others:
+        coarse = np.arange(-np.pi, np.pi, others_step)
+        circles += [(c, cost, coarse) for c, cost in others]
     s = (np.arange(samples) + 0.5) / samples
-    upper = root + s[None, :, None] * (joints[:, None, :] - root)
-    lower = joints[:, None, :] + s[None, :, None] * (tip - joints[:, None, :])
-    pts = np.concatenate([joints[:, None, :], upper, lower], axis=1)  # (K, S, 3)
-    k, m = pts.shape[:2]
-    inside = silhouettes.inside(pts.reshape(-1, 3)).all(axis=0).reshape(k, m)
-    score = inside.mean(axis=1)
-    score = np.convolve(np.concatenate([score[-1:], score, score[:1]]), [0.25, 0.5, 0.25], "valid")
-    total = score.copy()
-    if previous is not None and np.all(np.isfinite(previous)):
-        a0 = circle.angle_of(previous)
-        d = np.abs((angles - a0 + np.pi) % (2 * np.pi) - np.pi)
-        total = score - smoothness * d / np.pi
-    if anchor is not None and anchor_weight > 0:
-        d = np.abs((angles - circle.angle_of(anchor) + np.pi) % (2 * np.pi) - np.pi)
-        total = total - anchor_weight * d / np.pi
-    best = np.flatnonzero(total >= total.max() - 1e-9)
-    # midpoint of the best plateau (circular): take the median angle of the best
-    j = best[len(best) // 2]
-    return joints[j], float(score[j])
+    rows = []  # per circle: (joints (K, 3), bone points (K, M, 3), cost)
+    for c, cost, angles in circles:
+        joints = c.points(angles) if c.radius >= 1e-4 else c.center[None].copy()
+        upper = root + s[None, :, None] * (joints[:, None, :] - root)
+        lower = joints[:, None, :] + s[None, :, None] * (tip - joints[:, None, :])
+        rows.append((joints, np.concatenate([joints[:, None, :], upper, lower], axis=1), cost))
+    pts = np.concatenate([r[1] for r in rows])
+    m = pts.shape[1]
+    inside = silhouettes.inside(pts.reshape(-1, 3)).all(axis=0).reshape(-1, m).mean(axis=1)
+    best_total, best = -np.inf, None
+    at = 0
+    for (joints, _, cost), (c, _, angles) in zip(rows, circles, strict=True):
+        score = inside[at : at + len(joints)]
+        at += len(joints)
+        if len(joints) == 1:  # a straight limb: its one joint
+            total = score - cost
+            if total[0] > best_total + 1e-9:
+                best_total, best = total[0], (joints[0], float(score[0]))
+            continue
+        score = np.convolve(np.concatenate([score[-1:], score, score[:1]]), [0.25, 0.5, 0.25],
+                            "valid")
+        total = score - cost
+        if previous is not None and np.all(np.isfinite(previous)):
+            d = np.abs((angles - c.angle_of(previous) + np.pi) % (2 * np.pi) - np.pi)
+            total = total - smoothness * d / np.pi
+        if anchor is not None and anchor_weight > 0:
+            d = np.abs((angles - c.angle_of(anchor) + np.pi) % (2 * np.pi) - np.pi)
+            total = total - anchor_weight * d / np.pi
+        if total.max() > best_total + 1e-9:
+            top = np.flatnonzero(total >= total.max() - 1e-9)
+            # midpoint of the best plateau (circular): take the median angle of the best
+            j = top[len(top) // 2]
+            best_total, best = total.max(), (joints[j], float(score[j]))
+    return best
