@@ -116,17 +116,21 @@ class SilhouetteSet:
         self.rig = rig
         self.names = list(names)
         self.cameras = [rig[n] for n in names]
-        self.masks = [m[::step, ::step] for m in masks]  # views: only looked up
+        self.masks = [m[::step, ::step] for m in masks]
         self.step = step
         self._height, self._width = (np.array([[m.shape[k]] for m in self.masks]).reshape(-1, 1)
                                      for k in (0, 1))  # (C, 1) each
+        # every mask in one flat array (and a last 255: where a point finds no pixel),
+        # looked up with one gather for all the cameras
+        self._flat = np.concatenate([m.ravel() for m in self.masks] + [np.full(1, 255, np.uint8)])
+        sizes = (self._height * self._width).ravel()
+        self._offset = np.concatenate([[0], np.cumsum(sizes)[:-1]]).reshape(-1, 1)
 
     def inside(self, points: np.ndarray) -> np.ndarray:
         """(K, 3) world points -> (C, K) bool, True where inside that silhouette.
 
         A point that projects outside an image counts as inside (no evidence against).
         """
-        out = np.ones((len(self.cameras), len(points)), bool)
         projected = self.rig.project(points, self.names) / self.step  # (C, K, 2)
         with np.errstate(invalid="ignore"):
             q = np.round(projected).astype(np.int64, copy=False)
@@ -134,10 +138,8 @@ class SilhouetteSet:
         x, y = q[..., 0], q[..., 1]
         ok = np.isfinite(projected[..., 0]) & (x >= 0) & (x < self._width) & (y >= 0) & \
             (y < self._height)
-        for i, m in enumerate(self.masks):
-            ok_i = ok[i]
-            out[i, ok_i] = m[y[i, ok_i], x[i, ok_i]] > 0
-        return out
+        at = np.where(ok, y * self._width + x + self._offset, len(self._flat) - 1)
+        return self._flat[at] > 0
 
 
 def _arc_midpoint(angles: np.ndarray, good: np.ndarray, around: float) -> float | None:
