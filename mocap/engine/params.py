@@ -29,7 +29,8 @@ class EngineParams:
             74/72 -> 60/60 and 63/68 -> 60/60 mm.
         ankle_cost: what the farthest of ``ankle_turns`` costs a knee candidate (a share
             of its bone samples; nearer turns in proportion); 0.05 and 0.2 measured worse
-            than 0.1.
+            than 0.1 (knees 64/59 and 65/60 against 61/59 mm on varieties 1-16, with the
+            other circles searched every 7.5 degrees).
         hand_rule_width: the hand rule's threshold, in shoulder widths.
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
