@@ -231,18 +231,19 @@ def search_bone_lines(
         coarse = np.arange(-np.pi, np.pi, others_step)
         circles += [(c, cost, coarse) for c, cost in others]
     s = (np.arange(samples) + 0.5) / samples
-    rows = []  # per circle: (joints (K, 3), bone points (K, M, 3), cost)
-    for c, cost, angles in circles:
+    joints_of, pts = [], []  # per circle: joints (K, 3), their bone points (K, M, 3)
+    for c, _, angles in circles:
         joints = c.points(angles) if c.radius >= 1e-4 else c.center[None].copy()
         upper = root + s[None, :, None] * (joints[:, None, :] - root)
         lower = joints[:, None, :] + s[None, :, None] * (tip - joints[:, None, :])
-        rows.append((joints, np.concatenate([joints[:, None, :], upper, lower], axis=1), cost))
-    pts = np.concatenate([r[1] for r in rows])
+        joints_of.append(joints)
+        pts.append(np.concatenate([joints[:, None, :], upper, lower], axis=1))
+    pts = np.concatenate(pts)
     m = pts.shape[1]
     inside = silhouettes.inside(pts.reshape(-1, 3)).all(axis=0).reshape(-1, m).mean(axis=1)
     best_total, best = -np.inf, None
     at = 0
-    for (joints, _, cost), (c, _, angles) in zip(rows, circles, strict=True):
+    for joints, (c, cost, angles) in zip(joints_of, circles, strict=True):
         score = inside[at : at + len(joints)]
         at += len(joints)
         if len(joints) == 1:  # a straight limb: its one joint
