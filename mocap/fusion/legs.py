@@ -305,7 +305,7 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
         sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
     pos = job["pos"]
     knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils,
-                           job.get("ankle", ((), 0.0)))
+                           job["ankle"])
              for k in KNEES}
     hips = 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]])
     feet = toe_tips(rig, masks, pos[[JI[f] for f in FEET]], job["facing"], job["views"],

@@ -116,13 +116,13 @@ class SilhouetteSet:
         self.rig = rig
         self.names = list(names)
         self.cameras = [rig[n] for n in names]
-        self.masks = [m[::step, ::step] for m in masks]
+        small = [m[::step, ::step] for m in masks]
         self.step = step
-        self._height, self._width = (np.array([[m.shape[k]] for m in self.masks]).reshape(-1, 1)
+        self._height, self._width = (np.array([[m.shape[k]] for m in small]).reshape(-1, 1)
                                      for k in (0, 1))  # (C, 1) each
         # every mask in one flat array (and a last 255: where a point finds no pixel),
         # looked up with one gather for all the cameras
-        self._flat = np.concatenate([m.ravel() for m in self.masks] + [np.full(1, 255, np.uint8)])
+        self._flat = np.concatenate([m.ravel() for m in small] + [np.full(1, 255, np.uint8)])
         sizes = (self._height * self._width).ravel()
         self._offset = np.concatenate([[0], np.cumsum(sizes)[:-1]]).reshape(-1, 1)
 
