@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap.engine import Engine, EngineParams
-from mocap.fusion.identity import labels_contradicted
+from mocap.fusion.identity import IdentityCheck, labels_contradicted, sides_held
 from mocap.model import JOINTS, Body, Rig
 
 LEFT = np.array([0.0, 1.0, 0.0])  # facing +X: the body's left is +Y
@@ -60,3 +60,33 @@ def test_the_engine_swaps_a_contradicted_pair_back_after_the_frames_it_allows():
         assert np.allclose(pos[J["l_hand"]], [0.0, 0.9, 1.45])
         assert conf[J["r_hand"]] == 0.5 and conf[J["l_hand"]] == 1.0
         assert diag.views == {"l_hand": ["h1", "h2"], "r_hand": ["h0"]}
+
+
+HIPS = np.array([[0.0, 0.1, 0.95], [0.0, -0.1, 0.95]])
+
+
+def test_feet_swapped_in_a_dance_are_swapped_back_though_no_run_of_frames_holds():
+    """A dance with its feet labels swapped: each crossing step brings one foot
+    across the midline and breaks any run of contradicting frames, so the running
+    checks never swap them back; the count of frames with both feet clearly on the
+    wrong sides, less those with both clearly on their own, does."""
+    wide = (0.2, 3)
+    apart = np.array([[0.0, -0.3, 0.05], [0.0, 0.3, 0.05]])  # labels swapped, wide apart
+    crossing = np.array([[0.0, 0.05, 0.05], [0.0, 0.25, 0.05]])  # one foot across
+    steps = [apart, crossing, apart, crossing, apart]
+    assert [sides_held(p, HIPS, LEFT, 0.2) for p in steps] == [1, 0, 1, 0, 1]
+    running_only = IdentityCheck(4)
+    assert not any(running_only.check("feet", p, HIPS, LEFT, 1.1, 0.05) for p in steps)
+    counted = IdentityCheck(4, wide)
+    got = [counted.check("feet", p, HIPS, LEFT, 1.1, 0.05, wide=True) for p in steps]
+    assert got == [False, False, False, False, True]  # the third frame clearly wrong
+    # feet the right way round, wide apart, pay the count back: a crossing step with
+    # both feet across now and then, among frames the right way round, never swaps
+    right = apart[::-1]
+    counted = IdentityCheck(4, wide)
+    mixed = [apart, right, apart, right, right, apart, apart, right] * 3
+    assert not any(counted.check("feet", p, HIPS, LEFT, 1.1, 0.05, wide=True) for p in mixed)
+    # the hands are not counted so
+    assert not any(counted.check("hands", p, HIPS, LEFT, 1.1, 0.05) for p in steps * 2)
+    one_missing = np.array([[0.0, -0.3, 0.05], [np.nan] * 3])
+    assert sides_held(one_missing, HIPS, LEFT, 0.2) == 0

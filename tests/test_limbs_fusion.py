@@ -449,3 +449,38 @@ def test_knee_to_toe_lengths_span_the_ankles_turns():
     assert max(lengths) < body.lower_leg + body.foot  # no longer than the leg's bones
     assert max(g[1] for g in got) == pytest.approx(prm.ankle_cost)
     assert knee_toe_lengths(body, (), 0.1) == []
+
+
+def test_an_elbow_one_view_does_not_see_is_found_by_the_others():
+    """A bent arm drawn into the studio rig's six silhouettes, then lost from one of
+    them (a sleeve the colour of the wall behind it). Scored "inside every silhouette",
+    no candidate scores and the elbow goes where the analytic IK would bend it; scored
+    then by the views' geometric mean (``EngineParams.elbow_view_floor``), the other
+    views find it, whichever view is blind."""
+    from mocap.engine import EngineParams
+    from mocap.fusion import legs
+    from mocap.fusion.limbs import SilhouetteSet
+    from mocap.model import Body
+    from mocap.model.pose import J
+
+    rig, body = _pair_rig(), Body.default()
+    shoulder = np.array([-0.19, 0.0, 1.45])
+    out = np.array([-0.45, 0.55, -0.7])  # the elbow out to the side, forward, down
+    elbow = shoulder + body.upper_arm * out / np.linalg.norm(out)
+    across = np.array([0.9, 0.35, 0.25])  # the hand in front of the chest
+    hand = elbow + body.forearm * across / np.linalg.norm(across)
+    pos = np.full((14, 3), np.nan)
+    pos[J["l_shoulder"]], pos[J["l_hand"]] = shoulder, hand
+    facing, prm = np.array([0.0, 1.0, 0.0]), EngineParams()
+    assert prm.elbow_view_floor is not None
+    for blind in range(len(rig.names)):
+        masks = _leg_silhouettes(rig, [(shoulder, elbow), (elbow, hand)], width_m=0.09)
+        masks[blind][:] = 0
+        sils = SilhouetteSet(rig, rig.names, masks)
+        found, _, ik = legs.limb_joint(legs.ELBOWS[0], body, pos, None, facing, "bones", sils,
+                                       view_floor=prm.elbow_view_floor,
+                                       views_below=prm.elbow_views_below)
+        assert np.linalg.norm(found - elbow) < 0.03, rig.names[blind]
+        vetoed, _, _ = legs.limb_joint(legs.ELBOWS[0], body, pos, None, facing, "bones", sils)
+        assert np.linalg.norm(vetoed - elbow) > 0.2  # (beside the IK's bend)
+        assert np.linalg.norm(ik - elbow) > 0.2

@@ -101,7 +101,10 @@ class Engine:
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
         self.feet = facing_mod.FeetFacing(self.params)  # the feet's word on the facing
-        self.identity = identity.IdentityCheck(self.params.identity_frames)
+        wide = self.params.identity_wide_feet
+        self.identity = identity.IdentityCheck(
+            self.params.identity_frames,
+            None if wide is None else (wide, self.params.identity_wide_frames))
         self.missed = 0
         self.unseen = 0  # frames in a row with nobody in two side views
         self.frame = 0
@@ -252,7 +255,8 @@ class Engine:
         idx = [JI[n] for n in names]
         margin = (self.params.identity_margin_feet if pair == "feet"
                   else self.params.identity_margin)
-        if self.identity.check(pair, pos[idx], roots, left, reach, margin):
+        if self.identity.check(pair, pos[idx], roots, left, reach, margin,
+                               wide=pair == "feet"):
             identity.swap_labels(pos, conf, diag.views, names, idx, [JI[n] for n in also])
             diag.swapped.append(pair)
 
@@ -441,7 +445,9 @@ class Engine:
         seen = np.all(np.isfinite(head)) or trunk_fit is not None
         self.missed = 0 if seen else self.missed + 1
         t0 = time.perf_counter()
-        joints = {k: legs.limb_joint(k, body, pos, prev, self.facing, prm.limb_method, sils)
+        joints = {k: legs.limb_joint(k, body, pos, prev, self.facing, prm.limb_method, sils,
+                                     view_floor=prm.elbow_view_floor,
+                                     views_below=prm.elbow_views_below)
                   for k in legs.ELBOWS}
         if legs_out is None:
             legs_out = worker.collect_legs()

@@ -31,6 +31,18 @@ class EngineParams:
             of its bone samples; nearer turns in proportion); 0.05 and 0.2 measured worse
             than 0.1 (knees 64/59 and 65/60 against 61/59 mm on varieties 1-16, with the
             other circles searched every 7.5 degrees).
+        elbow_view_floor, elbow_views_below: where no elbow candidate's bone lines
+            reach ``elbow_views_below`` of their samples inside every silhouette at
+            once, they are scored by the geometric mean over the views of each view's
+            share, floored at ``elbow_view_floor``
+            (:func:`mocap.fusion.limbs.search_bone_lines`); None: never (as the knees).
+            On the tuning varieties' kicks (4 s) the elbows' mean of medians came
+            150/145 -> 138/128 mm (1-16) and 130/121 -> 110/102 (17-32). The geometric
+            mean always: 138/134 and 107/102, but the own look's dance_a left elbow
+            p95 101 -> 308 mm (held across the chest, put inside it); below 0.5 and
+            0.7: 147/139, 112/115 and 147/130, 111/105. Floors 0.05 and 0.01 gave
+            the same within 7 mm as 0.2. The knees scored so (always): 60/60 -> 69/62
+            and 60/60 -> 67/70.
         hand_rule_width: the hand rule's threshold, in shoulder widths.
         max_stereo_error: reprojection error (px) above which a stereo pair is
             not trusted.
@@ -128,6 +140,12 @@ class EngineParams:
             twice as many with each across the midline by ``identity_margin`` m
             (the feet: ``identity_margin_feet``, a walk's feet lie only 0.1 m either
             side; :func:`mocap.fusion.identity.labels_contradicted`); 0 frames: never.
+        identity_wide_feet, identity_wide_frames: the feet's labels are swapped back,
+            too, once their frames with each foot ``identity_wide_feet`` m or more on
+            the other's side of the midline outnumber, since the last swap, those with
+            each so on its own side by ``identity_wide_frames``
+            (:class:`mocap.fusion.identity.IdentityCheck`'s ``wide``; None: not
+            counted): a dance's crossing steps break any run of frames.
         feet_pairing: keyword arguments of :func:`mocap.fusion.consensus.consensus_pair` for
             the feet (the views' 2D labels count for nothing: they swap as legs cross
             in a view; left/right across the facing a little; continuity more than for
@@ -151,6 +169,8 @@ class EngineParams:
     limb_method: str = "bones"
     ankle_turns: tuple = (-50.0, -30.0, -15.0, 15.0, 35.0)
     ankle_cost: float = 0.1
+    elbow_view_floor: float | None = 0.2
+    elbow_views_below: float = 0.85
     hand_rule_width: float = 1.0
     max_stereo_error: float = 12.0
     lost_after: int = 3
@@ -184,6 +204,8 @@ class EngineParams:
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05
+    identity_wide_feet: float | None = 0.2
+    identity_wide_frames: int = 3
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 
@@ -193,6 +215,14 @@ class EngineParams:
             if value not in allowed:
                 raise InputError(f"EngineParams: field '{name}': expected one of "
                                  f"{allowed}, got {value!r}")
+        floor = self.elbow_view_floor
+        if floor is not None and not (isinstance(floor, int | float) and 0.0 < floor <= 1.0):
+            raise InputError(f"EngineParams: field 'elbow_view_floor': expected None or a "
+                             f"share in (0, 1], got {floor!r}")
+        below = self.elbow_views_below
+        if not (isinstance(below, int | float) and 0.0 < below <= 1.0):
+            raise InputError(f"EngineParams: field 'elbow_views_below': expected a share "
+                             f"in (0, 1], got {below!r}")
         if self.processes not in (1, 2):
             raise InputError(f"EngineParams: field 'processes': expected 1 or 2, "
                              f"got {self.processes!r}")

@@ -43,25 +43,49 @@ def labels_contradicted(points: np.ndarray, roots: np.ndarray, left: np.ndarray,
     return None
 
 
+def sides_held(points: np.ndarray, roots: np.ndarray, left: np.ndarray,
+               margin: float) -> int:
+    """+1 when the pair (left, right) lies each on the other's side of the body's
+    midline, by ``margin`` metres or more, -1 when each lies on its own side so, else 0
+    (also when either is unknown). Arguments as for :func:`labels_contradicted`."""
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(roots))):
+        return 0
+    side = (points - roots.mean(axis=0)) @ left  # > 0: on the body's left
+    if side[0] < -margin and side[1] > margin:
+        return 1
+    if side[0] > margin and side[1] < -margin:
+        return -1
+    return 0
+
+
 class IdentityCheck:
     """Frames running each pair has contradicted the body, and the swap back.
 
     Args:
         frames: contradicted this many frames running out of reach (twice as many
             across the midline), a pair is swapped back; 0: never.
+        wide: ``(margin, frames)``: a pair whose frames each clearly on the other's side
+            (:func:`sides_held` with ``margin``) outnumber, since the last swap, those
+            each clearly on its own side by ``frames`` is swapped back too -- a dance's
+            crossing steps put one foot across, not both, and break any run of
+            frames; None: not asked.
     """
 
-    def __init__(self, frames: int) -> None:
+    def __init__(self, frames: int, wide: tuple[float, int] | None = None) -> None:
         self.frames = frames
+        self.wide = wide
         self._running: dict[str, dict[str, int]] = {}
+        self._held: dict[str, int] = {}
 
     def reset(self) -> None:
         self._running = {}
+        self._held = {}
 
     def check(self, pair: str, points: np.ndarray, roots: np.ndarray, left: np.ndarray,
-              reach: float, side_margin: float) -> bool:
+              reach: float, side_margin: float, wide: bool = False) -> bool:
         """Whether to swap ``pair``'s labels this frame (arguments as for
-        :func:`labels_contradicted`); a swap starts the count anew."""
+        :func:`labels_contradicted`; ``wide``: the pair is one the ``wide`` count is
+        kept for); a swap starts the counts anew."""
         if self.frames <= 0:
             return False
         how = labels_contradicted(points, roots, left, reach, side_margin)
@@ -69,6 +93,11 @@ class IdentityCheck:
         running = {k: running.get(k, 0) + 1 for k in ("reach", "sides") if k == how}
         swap = running.get("reach", 0) >= self.frames or \
             running.get("sides", 0) >= 2 * self.frames
+        if wide and self.wide is not None:
+            margin, frames = self.wide
+            held = max(0, self._held.get(pair, 0) + sides_held(points, roots, left, margin))
+            swap = swap or held >= frames
+            self._held[pair] = 0 if swap else held
         self._running[pair] = {} if swap else running
         return swap
 

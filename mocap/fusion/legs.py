@@ -266,13 +266,15 @@ def limb_joint(
     k: int, body: Body, pos: np.ndarray,
     previous: np.ndarray | None, facing: np.ndarray, method: str,
     sils: limbs.SilhouetteSet, ankle: tuple[Sequence[float], float] = ((), 0.0),
+    view_floor: float | None = None, views_below: float = 1.0,
 ) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Elbow or knee ``k`` (a row of LIMB_CHAINS) from its root and tip in ``pos``
     ((14, 3) metres, world frame): (joint (3,),
     confidence factor in [0, 1], IK joint (3,)), metres, world frame; None when the
     root or tip is unknown. ``ankle``: ``(turns, cost)`` of
     :func:`knee_toe_lengths`, the knees' other circles (``EngineParams.ankle_turns``,
-    ``ankle_cost``); none by default."""
+    ``ankle_cost``); none by default. ``view_floor``, ``views_below``: as for
+    :func:`mocap.fusion.limbs.search_bone_lines`."""
     joint, root, tip, f1, f2 = LIMB_CHAINS[k]
     r, h = pos[JI[root]], pos[JI[tip]]
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
@@ -291,7 +293,8 @@ def limb_joint(
     if k in KNEES:  # the toe tip turns about the ankle: more circles
         others = [(limbs.limb_circle(r, h, body.thigh, length), cost)
                   for length, cost in knee_toe_lengths(body, *ankle)]
-    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils, anchor=ik, others=others)
+    j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils, anchor=ik, others=others,
+                                       view_floor=view_floor, views_below=views_below)
     return j, 0.3 + 0.6 * score, ik
 
 

@@ -209,6 +209,8 @@ def search_bone_lines(
     anchor_weight: float = 0.2,
     others: Sequence[tuple[LimbCircle, float]] = (),
     others_step: float = np.radians(15.0),
+    view_floor: float | None = None,
+    views_below: float = 1.0,
 ) -> tuple[np.ndarray, float]:
     """The paper's future work: score each candidate over the whole circle by how much
     of its two bone lines (root-joint, joint-tip) lies inside the silhouettes, with a
@@ -220,9 +222,15 @@ def search_bone_lines(
     knee whose ankle bends), each with a cost taken off its candidates' totals, searched
     at ``others_step``; the best candidate over all the circles wins.
 
+    A candidate scores the share of its bone samples inside every silhouette at once.
+    With ``view_floor`` (a share), where no candidate's score reaches ``views_below``,
+    they score instead the geometric mean over the views of each view's share, each
+    floored at ``view_floor``: a view that loses the limb (an arm's sleeve the colour of
+    the wall behind it) costs a candidate a factor instead of its score. (Always so, it
+    puts an elbow held across the chest inside the chest, where every view holds it.)
+
     Returns:
-        joint (3,) float64 metres world and its score in [0, 1] (share of bone samples
-        inside all silhouettes).
+        joint (3,) float64 metres world and its score in [0, 1].
     """
     if circle.radius < 1e-4 and not others:
         return circle.center.copy(), 1.0
@@ -240,7 +248,11 @@ def search_bone_lines(
         pts.append(np.concatenate([joints[:, None, :], upper, lower], axis=1))
     pts = np.concatenate(pts)
     m = pts.shape[1]
-    inside = silhouettes.inside(pts.reshape(-1, 3)).all(axis=0).reshape(-1, m).mean(axis=1)
+    held = silhouettes.inside(pts.reshape(-1, 3))  # (C, K * M)
+    inside = held.all(axis=0).reshape(-1, m).mean(axis=1)
+    if view_floor is not None and inside.max() < views_below:
+        share = held.reshape(len(held), -1, m).mean(axis=2)  # (C, K)
+        inside = np.exp(np.log(np.maximum(share, view_floor)).mean(axis=0))
     best_total, best = -np.inf, None
     at = 0
     for joints, (c, cost, angles) in zip(joints_of, circles, strict=True):
