@@ -70,7 +70,7 @@ def test_feet_swapped_in_a_dance_are_swapped_back_though_no_run_of_frames_holds(
     across the midline and breaks any run of contradicting frames, so the running
     checks never swap them back; the count of frames with both feet clearly on the
     wrong sides, less those with both clearly on their own, does."""
-    wide = (0.2, 3)
+    wide = {"feet": (0.2, 3)}
     apart = np.array([[0.0, -0.3, 0.05], [0.0, 0.3, 0.05]])  # labels swapped, wide apart
     crossing = np.array([[0.0, 0.05, 0.05], [0.0, 0.25, 0.05]])  # one foot across
     steps = [apart, crossing, apart, crossing, apart]
@@ -78,15 +78,15 @@ def test_feet_swapped_in_a_dance_are_swapped_back_though_no_run_of_frames_holds(
     running_only = IdentityCheck(4)
     assert not any(running_only.check("feet", p, HIPS, LEFT, 1.1, 0.05) for p in steps)
     counted = IdentityCheck(4, wide)
-    got = [counted.check("feet", p, HIPS, LEFT, 1.1, 0.05, wide=True) for p in steps]
+    got = [counted.check("feet", p, HIPS, LEFT, 1.1, 0.05) for p in steps]
     assert got == [False, False, False, False, True]  # the third frame clearly wrong
     # feet the right way round, wide apart, pay the count back: a crossing step with
     # both feet across now and then, among frames the right way round, never swaps
     right = apart[::-1]
     counted = IdentityCheck(4, wide)
     mixed = [apart, right, apart, right, right, apart, apart, right] * 3
-    assert not any(counted.check("feet", p, HIPS, LEFT, 1.1, 0.05, wide=True) for p in mixed)
-    # the hands are not counted so
+    assert not any(counted.check("feet", p, HIPS, LEFT, 1.1, 0.05) for p in mixed)
+    # a pair not named is not counted so
     assert not any(counted.check("hands", p, HIPS, LEFT, 1.1, 0.05) for p in steps * 2)
     one_missing = np.array([[0.0, -0.3, 0.05], [np.nan] * 3])
     assert sides_held(one_missing, HIPS, LEFT, 0.2) == 0

@@ -104,7 +104,7 @@ class Engine:
         wide = self.params.identity_wide_feet
         self.identity = identity.IdentityCheck(
             self.params.identity_frames,
-            None if wide is None else (wide, self.params.identity_wide_frames))
+            {} if wide is None else {"feet": (wide, self.params.identity_wide_frames)})
         self.missed = 0
         self.unseen = 0  # frames in a row with nobody in two side views
         self.frame = 0
@@ -255,8 +255,7 @@ class Engine:
         idx = [JI[n] for n in names]
         margin = (self.params.identity_margin_feet if pair == "feet"
                   else self.params.identity_margin)
-        if self.identity.check(pair, pos[idx], roots, left, reach, margin,
-                               wide=pair == "feet"):
+        if self.identity.check(pair, pos[idx], roots, left, reach, margin):
             identity.swap_labels(pos, conf, diag.views, names, idx, [JI[n] for n in also])
             diag.swapped.append(pair)
 

@@ -64,16 +64,16 @@ class IdentityCheck:
     Args:
         frames: contradicted this many frames running out of reach (twice as many
             across the midline), a pair is swapped back; 0: never.
-        wide: ``(margin, frames)``: a pair whose frames each clearly on the other's side
-            (:func:`sides_held` with ``margin``) outnumber, since the last swap, those
-            each clearly on its own side by ``frames`` is swapped back too -- a dance's
-            crossing steps put one foot across, not both, and break any run of
-            frames; None: not asked.
+        wide: pair -> ``(margin, frames)``: such a pair whose frames each clearly on the
+            other's side (:func:`sides_held` with ``margin``) outnumber, since the last
+            swap, those each clearly on its own side by ``frames`` is swapped back too
+            -- a dance's crossing steps put one foot across, not both, and break any
+            run of frames.
     """
 
-    def __init__(self, frames: int, wide: tuple[float, int] | None = None) -> None:
+    def __init__(self, frames: int, wide: dict[str, tuple[float, int]] | None = None) -> None:
         self.frames = frames
-        self.wide = wide
+        self.wide = dict(wide or {})
         self._running: dict[str, dict[str, int]] = {}
         self._held: dict[str, int] = {}
 
@@ -82,10 +82,9 @@ class IdentityCheck:
         self._held = {}
 
     def check(self, pair: str, points: np.ndarray, roots: np.ndarray, left: np.ndarray,
-              reach: float, side_margin: float, wide: bool = False) -> bool:
+              reach: float, side_margin: float) -> bool:
         """Whether to swap ``pair``'s labels this frame (arguments as for
-        :func:`labels_contradicted`; ``wide``: the pair is one the ``wide`` count is
-        kept for); a swap starts the counts anew."""
+        :func:`labels_contradicted`); a swap starts the counts anew."""
         if self.frames <= 0:
             return False
         how = labels_contradicted(points, roots, left, reach, side_margin)
@@ -93,8 +92,8 @@ class IdentityCheck:
         running = {k: running.get(k, 0) + 1 for k in ("reach", "sides") if k == how}
         swap = running.get("reach", 0) >= self.frames or \
             running.get("sides", 0) >= 2 * self.frames
-        if wide and self.wide is not None:
-            margin, frames = self.wide
+        if pair in self.wide:
+            margin, frames = self.wide[pair]
             held = max(0, self._held.get(pair, 0) + sides_held(points, roots, left, margin))
             swap = swap or held >= frames
             self._held[pair] = 0 if swap else held
