@@ -161,7 +161,7 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
             tops = [e.diagnostics.records["top"] for e in (one, two)]  # the child's view
             np.testing.assert_array_equal(tops[0].mask, tops[1].mask)
             np.testing.assert_array_equal(tops[0].core, tops[1].core)
-        assert sum(s is not None and len(s[0][0]) == 6 for s in shared) >= 10, shared
+        assert sum(s is not None and len(s[0]) == 6 for s in shared) >= 10, shared
         worker = two.views.worker
         assert worker is not None
     assert two.views.worker is None and worker._proc is None
@@ -180,19 +180,23 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
             one.reset()
         expected.append((one.process(f), one.diagnostics))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
-        known, shared = two.views.known_hull, []  # the hull sampled in the other process
-        two.views.known_hull = lambda *a: shared.append(known(*a)) or shared[-1]
-        got, asked = [], []  # the shares asked for: ahead (mid-fusion) or not
+        got, sent = [], []  # what the child sent: (found, maxima, skin blobs) a record
 
-        def count(ask):
-            return lambda names, grid: asked.append(names is None) or ask(names, grid)
+        def seen(collect):
+            def collect_seen():
+                records = collect()
+                sent.extend((r.found, len(r.maxima), r.skin_blobs) for r in records.values())
+                return records
+            return collect_seen
 
         for frames_k, pose in two.track(frames[:9]):
             if len(got) == 0:
-                two.views.segmenter.submit_share = count(two.views.segmenter.submit_share)
+                two.views.segmenter.collect = seen(two.views.segmenter.collect)
             got.append((pose, two.diagnostics))
             assert frames_k is frames[len(got) - 1]
-        assert asked.count(True) >= 7, asked  # each frame set's share asked ahead
+        # the child did the images' part; the maxima and skin blobs were found here
+        assert sum(found for found, _, _ in sent) >= 40, sent
+        assert all(n == 0 and blobs is None for _, n, blobs in sent), sent
         two.reset()
         for _, pose in two.track(frames[9:12]):  # left half way: one set read ahead
             got.append((pose, two.diagnostics))
@@ -205,8 +209,6 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
                 got.append((pose, two.diagnostics))
         assert len(got) == 13  # the set before the bad one was fused and given
         assert two.views.worker is None and two.views.segmenter is not None
-        assert sum(s is not None and len(s[0][0]) == 6 and s[1] is not False
-                   for s in shared) >= 10, shared
         for (a, da), (b, db) in zip(expected, got, strict=False):
             np.testing.assert_array_equal(a.positions, b.positions)
             assert a.t == b.t and list(da.records) == list(db.records)

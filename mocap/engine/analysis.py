@@ -9,13 +9,13 @@ Three ways, by the engine's settings and how it is called:
   :class:`~mocap.engine.workers.ViewWorker`), the others here, each process sampling its own
   silhouettes on the trunk's hull grid;
 - a sequence (:meth:`ViewAnalysis.segmented`, from :meth:`ViewAnalysis.start_segmenting`
-  on): the child segments every view of the next frame set
-  (:class:`~mocap.engine.workers.SegmentWorker`), samples them on the trunk's grid and searches
-  the trunk there, while this process labels the records of the current one.
+  on): the child segments every view of the next frame set (the floor test, silhouettes
+  and contours: :class:`~mocap.engine.workers.SegmentWorker`) while this process finishes
+  and labels the records of the current one.
 
-The child process starts with the first frame set, in the form that call needs. The
-hull the analysis sampled waits in :attr:`ViewAnalysis.hull_part` for the fusion
-(:meth:`ViewAnalysis.known_hull`).
+The child process starts with the first frame set, in the form that call needs. One
+frame set at a time, the hull each process sampled waits in
+:attr:`ViewAnalysis.hull_part` for the fusion (:meth:`ViewAnalysis.known_hull`).
 """
 
 from __future__ import annotations
@@ -63,8 +63,8 @@ class ViewAnalysis:
         worker: the :class:`~mocap.engine.workers.ViewWorker`, once frame sets go one at a
             time with ``processes=2``; segmenter: the
             :class:`~mocap.engine.workers.SegmentWorker`, once a sequence has started.
-        hull_part: ``(start, {camera: mask}, slices[, trunk])`` the last analysis
-            sampled on the trunk's grid (and the trunk searched there), or None;
+        hull_part: ``(start, {camera: mask}, slices)`` the last analysis sampled on
+            the trunk's grid, or None;
             hull_time: seconds this process spent sampling it.
     """
 
@@ -93,9 +93,6 @@ class ViewAnalysis:
         self._plates, self._silhouette_params = backgrounds, silhouette_params
         self.hull_part = None
         self.hull_time = 0.0
-        self._share_ahead: np.ndarray | None = None  # the next set's share asked here
-        # find_trunk's miss_share(s), where the child searches it
-        self.hull_miss_share: tuple = (0.0,)
 
     def check_frames(self, frames: dict[str, np.ndarray | None]) -> None:
         """Refuse, naming the camera, a frame that is not an (H, W, 3) uint8 image of
@@ -135,7 +132,7 @@ class ViewAnalysis:
         if self.segmenter is not None:
             self.restart()
             self.segmenter.submit(frames)
-            return self.segmented(None, hints, grid)
+            return self.segmented(None, hints, frames)
         if self._theirs and self.worker is None:
             self.worker = ViewWorker(self.rig, self.body, self._theirs, self._plates,
                                      self._silhouette_params)
@@ -176,59 +173,42 @@ class ViewAnalysis:
             self.worker.close()
             self.worker = None
         self.segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params,
-                                       self.hull_miss_share, self.floor is not None)
+                                       self.floor is not None)
         for cam in self.rig:
             if cam.name not in self.analyzers:
                 self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)
 
     def restart(self) -> None:
         """Before a frame set that starts anew: drop what the segmenting process still
-        owes a sequence left half way (a frame set read ahead, a share asked ahead)."""
+        owes a sequence left half way (a frame set read ahead)."""
         self.segmenter.drain()
-        self._share_ahead = None
 
     def segmented(self, following: dict[str, np.ndarray | None] | None,
-                  hints: dict[str, dict], grid: tuple | None) -> dict[str, ViewRecord]:
-        """:meth:`analyze` with the segmenting process: collect the frame set it was
-        handed, hand it ``following`` (the next frame set, if any, to segment while
-        this one is labelled and fused), have it sample these silhouettes on the
-        trunk's ``grid`` (unless :meth:`ask_share_ahead` asked already, around the
-        same start), and label the records here."""
+                  hints: dict[str, dict], frames: dict[str, np.ndarray | None]
+                  ) -> dict[str, ViewRecord]:
+        """:meth:`analyze` with the segmenting process: collect the records of the frame
+        set it was handed (``frames``, still the caller's), hand it ``following`` (the
+        next frame set, if any, to segment while this one is finished, labelled and
+        fused), and finish and label the records here."""
         seg = self.segmenter
         records = seg.collect()
         self.hull_part, self.hull_time = None, 0.0
-        asked, self._share_ahead = self._share_ahead, None
-        if asked is not None and (grid is None or not np.array_equal(asked, grid[0])):
-            seg.collect_share()  # asked around another start: of no use
-            asked = None
-        if grid is not None and asked is None:
-            seg.submit_share([n for n, r in records.items() if r.found], grid)
         if following is not None:
             seg.submit(following)
         for name, rec in records.items():
-            self.analyzers[name].label(rec, hints.get(name))
-        if grid is not None:
-            names, slices, found_trunk = seg.collect_share()
-            self.hull_part = (grid[0], {n: records[n].mask for n in names}, slices,
-                              found_trunk)
+            self.analyzers[name].label(self.analyzers[name].features(rec, frames[name]),
+                                       hints.get(name))
         return {c.name: records[c.name] for c in self.rig if c.name in records}
-
-    def ask_share_ahead(self, start: np.ndarray, radius: float) -> None:
-        """Mid-fusion, with the next frame set handed to the segmenting process: have
-        it sample that set's silhouettes on the trunk grid around ``start`` as soon as
-        it has them (:meth:`segmented` checks the start it is then given)."""
-        self._share_ahead = np.array(start, dtype=np.float64)
-        self.segmenter.submit_share(None, (self._share_ahead, radius))
 
     # --- for the fusion -----------------------------------------------------------
 
     def known_hull(self, start: np.ndarray, records: dict[str, ViewRecord]):
         """The hull slices the analysis sampled, if they are of these records' masks
-        on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`,
-        and the trunk the segmenting process found in them (when it did) or ``False``."""
+        on the grid around ``start``: ``(cameras, slices)`` for :func:`hull.find_trunk`'s
+        ``known``, else None."""
         part = self.hull_part
         if part is None or not np.array_equal(part[0], start):
             return None
         if any(n not in records or records[n].mask is not m for n, m in part[1].items()):
             return None
-        return (list(part[1]), part[2]), (part[3] if len(part) > 3 else False)
+        return list(part[1]), part[2]

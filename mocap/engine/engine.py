@@ -94,7 +94,6 @@ class Engine:
         self.miss_shares = ((prm.hull_miss_share, prm.hull_retry_share)
                             if prm.hull_retry_share > prm.hull_miss_share
                             else (prm.hull_miss_share,))
-        self.views.hull_miss_share = self.miss_shares
         arc = np.mean([c.center for c in sides], axis=0)
         self.arc_direction = selection.horizontal(arc)  # the initial pose faces the arc
         self.previous: np.ndarray | None = None  # (14, 3)
@@ -110,7 +109,6 @@ class Engine:
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.diagnostics = Diagnostics()
-        self._segmenting_ahead = False  # (track) the next frame set is being segmented
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
@@ -179,8 +177,8 @@ class Engine:
 
         The poses are :meth:`process`'s, frame by frame. With the analysis process
         (``processes=2``), that process segments every view of the next frame set
-        (silhouette, contour, maxima, skin blobs: the half of the analysis that needs
-        no hints) while this one labels and fuses the current one, so a sequence goes
+        (the floor test, silhouettes and contours: the images' part of the analysis)
+        while this one finishes, labels and fuses the current one, so a sequence goes
         faster than frame sets one at a time; from the first call on, :meth:`process`
         uses that process too (an engine that already processed frames one at a time
         goes on with fresh silhouette trackers). The frame sets are read one ahead.
@@ -205,12 +203,8 @@ class Engine:
                     views.check_frames(following)
                 except ValueError as e:  # this frame set's pose first, then the error
                     following, refused = None, e
-            records = views.segmented(following, self._hints(), self._grid())
-            self._segmenting_ahead = following is not None
-            try:
-                pose = self.fuse(records)
-            finally:
-                self._segmenting_ahead = False
+            records = views.segmented(following, self._hints(), frames)
+            pose = self.fuse(records)
             yield frames, pose
             if refused is not None:
                 raise refused
@@ -334,11 +328,10 @@ class Engine:
         trunk_fit = None
         if prm.trunk == "hull" and start is not None:
             t0 = time.perf_counter()
-            known, trunk_fit = self.views.known_hull(start, records) or (None, False)
-            if trunk_fit is False or known[0] != found:  # not searched, or in other views
-                trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
-                                            start, self._trunk_radius(), known=known,
-                                            miss_share=self.miss_shares)
+            trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
+                                        start, self._trunk_radius(),
+                                        known=self.views.known_hull(start, records),
+                                        miss_share=self.miss_shares)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:
@@ -376,14 +369,6 @@ class Engine:
                 0.8 if np.all(np.isfinite(head)) else 0.5)
             for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():
                 pos[JI[n]], conf[JI[n]] = p, c_trunk
-        if self._segmenting_ahead and prm.trunk == "hull":
-            # the next frame set's trunk grid will start from this torso (else the last
-            # one, as the pose kept gets it): have it sampled as soon as it is segmented
-            torso = pos[JI["torso"]]
-            if not np.all(np.isfinite(torso)) and prev is not None:
-                torso = prev[JI["torso"]]
-            if np.all(np.isfinite(torso)):
-                self.views.ask_share_ahead(torso, self._trunk_radius())
         # feet from the pooled foot candidates, ordered left/right across the facing;
         # a foot just found again has a stale prior
         shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]

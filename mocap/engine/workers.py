@@ -9,9 +9,13 @@ small 2D records through a pipe. The
 records are the same as the in-process analysis gives, bit for bit.
 
 :class:`SegmentWorker` is the other way to share the work, for a sequence of frame
-sets (:meth:`mocap.engine.engine.Engine.track`): its child runs the hint-free half of every
-camera's analysis (:meth:`~mocap.views.analyzer.ViewAnalyzer.segment`) on the next frame set
-while the calling process labels and fuses this one.
+sets (:meth:`mocap.engine.engine.Engine.track`): its child runs the images' part of every
+camera's analysis (the floor test, silhouettes, contours) on the next frame set while the
+calling process finishes, labels and fuses this one. (The child also sampled the
+silhouettes on the trunk's grid and found the contours' maxima and skin blobs while
+the fusion was the larger half; since the silhouettes grew the other views' word and
+the fine test, the images' part is, and those moved back: measured in
+:class:`SegmentWorker`'s note.)
 """
 
 from __future__ import annotations
@@ -101,43 +105,31 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
 
 
 def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
-                   miss_share, floor_test) -> None:
+                   floor_test) -> None:
     cv2.setNumThreads(1)  # as in _child
     rig = Rig.from_dict(rig_dict)
     shm_in, shm_out, images, masks = _attach(in_name, out_name, layout)
     analyzers = [ViewAnalyzer(c.name, c.role, Background.from_plate(plate), params)
                  for c, plate in zip(rig, plates, strict=True)]
     floor = FloorTest(rig, dict(zip(rig.names, plates, strict=True))) if floor_test else None
-    last_found: list[str] = []  # the cameras that saw the person, last frame set
     conn.send("ready")
     try:
         while True:
             msg = conn.recv()
             if msg is None:
                 break
-            if msg[0] == "share":  # the last frame set's masks on the trunk's grid,
-                # and the trunk in them (what the fusion would search next)
-                _, names, grid = msg
-                names = last_found if names is None else names
-                index = {c.name: i for i, c in enumerate(rig)}
-                own = [masks[index[n]] for n in names]
-                part = hull.trunk_share(rig, dict(zip(names, own, strict=True)), grid)
-                conn.send((*part, hull.find_trunk(rig, names, own, *grid, known=part,
-                                                  miss_share=miss_share)))
-                continue
             out = {}
             verdicts = floor({c.name: images[i] if msg[1][i] else None
                               for i, c in enumerate(rig)}) if floor is not None else {}
             for i, a in enumerate(analyzers):
                 if not msg[1][i]:
                     continue
-                rec = a.segment(images[i], verdicts.get(a.camera))
+                # (the contour's maxima and the skin blobs are the caller's: this
+                # process has the images' work, the larger half)
+                rec = a.segment(images[i], verdicts.get(a.camera), features=False)
                 if rec.mask is not None:  # travels through shared memory
                     masks[i][...], rec.mask = rec.mask, True
-                if rec.core is not None:
-                    masks[len(rig)][...], rec.core = rec.core, True
                 out[a.camera] = rec
-            last_found = [n for n, r in out.items() if r.found]
             conn.send(out)
     finally:
         del images, masks
@@ -187,24 +179,23 @@ class _ChildWork:
 
 
 class SegmentWorker(_ChildWork):
-    """:meth:`~mocap.views.analyzer.ViewAnalyzer.segment` of every camera of ``rig`` in a child
-    process, one frame set ahead of the caller.
+    """The images' half of :meth:`~mocap.views.analyzer.ViewAnalyzer.segment` of every
+    camera of ``rig`` in a child process, one frame set ahead of the caller: the other
+    views' word on the darker pixels (``floor_test``), each silhouette and its contour.
+    The caller finishes each record (:meth:`~mocap.views.analyzer.ViewAnalyzer.features`,
+    then ``label``) while the child segments the next set.
 
-    :meth:`submit` a frame set, :meth:`collect` its records (silhouettes copied out);
-    :meth:`submit_share` / :meth:`collect_share` sample the last segmented frame set's
-    silhouettes on the trunk's grid and search the trunk there (asked before the next
-    frame set is submitted, or, for that next set, once it has been). The child works
-    and answers in the order asked; answers are collected in that order.
+    :meth:`submit` a frame set, then :meth:`collect` its records (silhouettes copied
+    out), in the order submitted.
     """
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
-                 params: SilhouetteParams | None = None, miss_share: float = 0.0,
-                 floor_test: bool = False) -> None:
+                 params: SilhouetteParams | None = None, floor_test: bool = False) -> None:
         self.names = rig.names
         self._open(rig, rig.names)
         self._conn, self._proc = _spawn(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
-            self._in.name, self._out.name, self.layout, miss_share, floor_test))
+            self._in.name, self._out.name, self.layout, floor_test))
         self._pending: list[str] = []  # the answers asked for, in order
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
@@ -219,24 +210,13 @@ class SegmentWorker(_ChildWork):
         self._pending.append("segment")
 
     def collect(self) -> dict[str, ViewRecord]:
-        """The segment records of the frame set submitted first (unlabelled)."""
+        """The segment records of the frame set submitted first (without their maxima
+        and skin blobs, unlabelled)."""
         out = self._answer("segment")
         for name, rec in out.items():
             if rec.mask is True:
                 rec.mask = self._masks[self.names.index(name)].copy()
-            if rec.core is True:
-                rec.core = self._masks[-1].copy()
         return out
-
-    def submit_share(self, names: Sequence[str] | None, grid: tuple) -> None:
-        """Sample the named cameras' silhouettes (None: those that saw the person) of
-        the frame set last segmented on :func:`mocap.fusion.hull.trunk_grid` ``(*grid)``, and
-        search the trunk in them (:func:`mocap.fusion.hull.find_trunk` ``(..., *grid)``)."""
-        self._conn.send(("share", None if names is None else list(names), grid))
-        self._pending.append("share")
-
-    def collect_share(self) -> tuple[list[str], np.ndarray, hull.Trunk | None]:
-        return self._answer("share")
 
     def _answer(self, kind: str):
         if not self._pending or self._pending[0] != kind:

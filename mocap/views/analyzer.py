@@ -58,6 +58,8 @@ class ViewRecord:
         maxima_index: (M,) the maxima's indices into ``contour``.
         skin_blobs: between :meth:`ViewAnalyzer.segment` and :meth:`ViewAnalyzer.label`
             only: the skin blobs' outlines and long-axis ends (then None).
+        box: ``(x0, y0, x1, y1)`` the silhouette's bounding box (x1, y1 exclusive),
+            where a person was found.
     """
 
     camera: str
@@ -78,6 +80,7 @@ class ViewRecord:
     colour_hands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     maxima_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.intp))
     skin_blobs: list | None = None
+    box: tuple[int, int, int, int] | None = None
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -172,12 +175,15 @@ class ViewAnalyzer:
         """The whole analysis of one image: :meth:`label` of :meth:`segment`."""
         return self.label(self.segment(image, verdict), hints)
 
-    def segment(self, image: np.ndarray, verdict: Verdict | None = None) -> ViewRecord:
+    def segment(self, image: np.ndarray, verdict: Verdict | None = None,
+                features: bool = True) -> ViewRecord:
         """The half of the analysis that needs no hints (so it can run ahead of the
-        fusion): silhouette, contour, its maxima, the top view's arm-free region and
-        axis, the skin blobs. A record without features yet; :meth:`label` finishes it.
-        ``verdict``: the other views' word on the darker pixels
-        (:class:`~mocap.views.floor.FloorTest`), or None for the single-image test.
+        fusion): silhouette, contour, and (unless ``features`` is False: then
+        :meth:`features` finishes it, in whichever process holds the image) its maxima,
+        the top view's arm-free region and axis, the skin blobs. A record without
+        features yet; :meth:`label` finishes it. ``verdict``: the other views' word on
+        the darker pixels (:class:`~mocap.views.floor.FloorTest`), or None for the
+        single-image test.
         """
         if self.silhouettes is None:
             raise RuntimeError(f"ViewAnalyzer '{self.camera}': built without a background, "
@@ -194,7 +200,18 @@ class ViewAnalyzer:
             return rec
         rec.found = True
         rec.centroid, rec.start, rec.area = contour.centroid, contour.start, contour.area
-        rec.contour = contour.points
+        rec.contour, rec.box = contour.points, box
+        return self.features(rec, image) if features else rec
+
+    def features(self, rec: ViewRecord, image: np.ndarray) -> ViewRecord:
+        """The rest of :meth:`segment` (still no hints) on its record, with the image
+        it segmented: the contour's maxima, the top view's arm-free region and axis,
+        the skin blobs. A record without a person is returned as it is."""
+        if not rec.found:
+            return rec
+        t0 = time.perf_counter()
+        contour = Contour(rec.contour, rec.centroid, rec.start, rec.area)
+        mask, box = rec.mask, rec.box
         if self.role == "top":
             x0, y0, x1, y1 = box
             pad = 2 + OPEN_ITERATIONS
@@ -213,7 +230,7 @@ class ViewAnalyzer:
         # skin-coloured blobs: a hand off the contour (in front of the body) shows by its
         # colour; a forearm's blob tells its hand end from its elbow end
         rec.skin_blobs = skin_blobs(skin_mask(image, mask, box, self.skin), self.skin, box)
-        rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t2
+        rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t0
         return rec
 
     def label(self, rec: ViewRecord, hints: dict[str, np.ndarray] | None = None) -> ViewRecord:
