@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from mocap.model.rig import Rig
+from mocap.views.numeric import median
 
 STEP = 4  # (mocap.views.floor's block size; imported there from here)
 
@@ -51,8 +52,8 @@ def weak_blocks(alpha: np.ndarray, chroma2: np.ndarray, gain: float, chroma_k: f
         alpha, chroma2: (h, w) float32, the blocks' brightness ratio and squared colour
             distortion against the plate's blocks.
     """
-    typical2 = float(np.median(chroma2[1::3, 1::3]))
-    spread = 1.4826 * float(np.median(np.abs(alpha[1::3, 1::3] - gain)))
+    typical2 = median(chroma2[1::3, 1::3])
+    spread = 1.4826 * median(np.abs(alpha[1::3, 1::3] - gain))
     weak = (chroma2 > chroma_k**2 * typical2) | (alpha > gain + bright_k * spread)
     return cv2.medianBlur(weak.astype(np.uint8) * 255, 3)
 

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
+from mocap.views.numeric import median
+
 if TYPE_CHECKING:
     from mocap.views.silhouette import Background, SilhouetteParams
 
@@ -67,8 +69,8 @@ class FineTest:
         tail, hardly move."""
         alpha, chroma2 = self._ratio(_smoothed(image), np.s_[:, :])
         a, c = alpha[1::4, 1::4], chroma2[1::4, 1::4]
-        gain = float(np.median(a))
-        spread = 1.4826 * float(np.median(np.abs(a - gain)))
+        gain = median(a)
+        spread = 1.4826 * median(np.abs(a - gain))
         typical = float(np.percentile(c, 25)) * (1.386 / 0.575)
         return FineTest(self.smooth, self.inv_norm2, self.clipped,
                         max(params.fine_min**2, params.fine_k**2 * typical),

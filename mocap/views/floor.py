@@ -45,6 +45,7 @@ import numpy as np
 
 from mocap.model.rig import Camera, Rig
 from mocap.views import agreement
+from mocap.views.numeric import block_means, median
 
 _ONES = np.ones((1, 3), np.float32)
 
@@ -85,9 +86,7 @@ def _grid(cam: Camera) -> np.ndarray:
 
 def _small(image: np.ndarray) -> np.ndarray:
     """The image shrunk to its block grid (block means), float32 (+1 as the plates)."""
-    h, w = image.shape[:2]
-    small = cv2.resize(image, (-(-w // STEP), -(-h // STEP)), interpolation=cv2.INTER_AREA)
-    return small.astype(np.float32) + 1.0
+    return block_means(image, STEP).astype(np.float32) + 1.0
 
 
 def _ratio(image: np.ndarray, plate: np.ndarray, inv_norm2: np.ndarray):
@@ -178,9 +177,9 @@ class FloorTest:
         small = _small(image)
         alpha, chroma2 = _ratio(small, self._plates[name], self._inv[name])
         a_sub, c_sub = _ratio(image[3::7, 3::7].astype(np.float32) + 1.0, *self._sub[name])
-        gain = float(np.median(a_sub))
-        spread = 1.4826 * float(np.median(np.abs(a_sub - gain)))
-        noise = float(np.median(c_sub))
+        gain = median(a_sub)
+        spread = 1.4826 * median(np.abs(a_sub - gain))
+        noise = median(c_sub)
         # (a block averages its pixels' noise, but not compression's blocky errors:
         # the thresholds of single pixels, the darkening's least margin halved)
         darker = alpha < gain * (1.0 - max(self.margin, 3.0 * spread))
