@@ -15,7 +15,7 @@ calling process finishes, labels and fuses this one. (The child also sampled the
 silhouettes on the trunk's grid and found the contours' maxima and skin blobs while
 the fusion was the larger half; since the silhouettes grew the other views' word and
 the fine test, the images' part is, and those moved back: measured in
-:class:`SegmentWorker`'s note.)
+docs/design.md, section 6.)
 """
 
 from __future__ import annotations
