@@ -196,7 +196,7 @@ class SegmentWorker(_ChildWork):
         self._conn, self._proc = _spawn(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
             self._in.name, self._out.name, self.layout, floor_test))
-        self._pending: list[str] = []  # the answers asked for, in order
+        self._pending = 0  # frame sets handed over, their records not yet collected
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
         """Hand over one frame set (copied: the caller may reuse the images)."""
@@ -207,28 +207,25 @@ class SegmentWorker(_ChildWork):
             if img is not None:
                 self._images[i][...] = img
         self._conn.send(("segment", present))
-        self._pending.append("segment")
+        self._pending += 1
 
     def collect(self) -> dict[str, ViewRecord]:
         """The segment records of the frame set submitted first (without their maxima
         and skin blobs, unlabelled)."""
-        out = self._answer("segment")
+        if not self._pending:
+            raise RuntimeError("SegmentWorker: no frame set was submitted to collect")
+        self._pending -= 1
+        out = self._conn.recv()
         for name, rec in out.items():
             if rec.mask is True:
                 rec.mask = self._masks[self.names.index(name)].copy()
         return out
 
-    def _answer(self, kind: str):
-        if not self._pending or self._pending[0] != kind:
-            raise RuntimeError(f"SegmentWorker: no {kind} answer is due "
-                               f"(pending: {self._pending})")
-        self._pending.pop(0)
-        return self._conn.recv()
-
     def drain(self) -> None:
         """Drop every unread answer (a sequence abandoned half way)."""
         while self._pending:
-            self._answer(self._pending[0])
+            self._pending -= 1
+            self._conn.recv()
 
     def close(self) -> None:
         if self._proc is not None and self._proc.is_alive():
