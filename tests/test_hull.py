@@ -268,3 +268,75 @@ def test_a_head_off_the_axis_is_still_a_neck_from_the_shoulders():
     hip, _, _ = hull_trunk(high, body, head, from_head=0.2)
     # (the head is nearer the raised centre's axis point: off the same, along it 5 cm less)
     np.testing.assert_allclose(hip, torso - [0.0, 0.0, body.shoulder_height], atol=1e-9)
+
+
+def _shoe_and_shank(yaw, length, width, heel_at=-0.09):
+    """A shoe box ``length`` x ``width`` x 8 cm on the floor, pointing along ``yaw``,
+    and a shank column rising from ``heel_at`` m along it (its middle at the origin's
+    side, x 0.1)."""
+    y = np.radians(yaw)
+    ax = np.array([np.cos(y), np.sin(y), 0.0])
+    side = np.array([-np.sin(y), np.cos(y), 0.0])
+    c = np.array([0.1, 0.0, 0.0])
+    shoe = np.array([c + a * ax + b * side + [0, 0, z] for a in (-length / 2, length / 2)
+                     for b in (-width / 2, width / 2) for z in (0.0, 0.08)])
+    heel = c + heel_at * ax
+    shank = np.array([heel + a * ax + b * side + [0, 0, z] for a in (-0.04, 0.04)
+                      for b in (-0.04, 0.04) for z in (0.08, 0.45)])
+    return [shoe, shank], ax
+
+
+@pytest.mark.parametrize("yaw", [20, 200])
+def test_toe_facing_points_from_the_ankle_to_the_toes(rig, yaw):
+    from mocap.fusion import legs
+
+    solids, ax = _shoe_and_shank(yaw, 0.26, 0.10)
+    toes = legs.toe_facing(rig, rig.names, silhouettes(rig, solids), np.zeros(3))
+    assert toes is not None and np.degrees(np.arccos(toes @ ax)) < 20
+
+
+@pytest.mark.parametrize("yaw", [20, 200])
+def test_toe_facing_takes_a_wide_shoe_and_not_a_short_one(rig, yaw):
+    """A shoe region as wide as a rig that sees it from its sides only carves it
+    (24 x 18 cm: its spreads' variances 1.8 apart) still tells the toes from the
+    heel; a 14 cm piece with the leg over its front (a heel whose toes the
+    silhouettes lost, the toes pointing along the yaw) is no shoe and says nothing,
+    where it would have said the feet point backwards."""
+    from mocap.fusion import legs
+
+    solids, ax = _shoe_and_shank(yaw, 0.24, 0.18)
+    masks = silhouettes(rig, solids)
+    toes = legs.toe_facing(rig, rig.names, masks, np.zeros(3))
+    assert toes is not None and np.degrees(np.arccos(toes @ ax)) < 20
+    assert legs.toe_facing(rig, rig.names, masks, np.zeros(3), min_elongation=2.0) is None
+    heel_only, _ = _shoe_and_shank(yaw, 0.14, 0.08, heel_at=0.04)
+    masks = silhouettes(rig, heel_only)
+    assert legs.toe_facing(rig, rig.names, masks, np.zeros(3)) is None
+    backwards = legs.toe_facing(rig, rig.names, masks, np.zeros(3), min_shoe=0.0)
+    assert backwards is not None and backwards @ ax < -0.5
+
+
+def test_the_feet_turn_a_track_back_from_the_strict_hull_only(rig):
+    """Once the track is under way, a shoe that only a looser hull holds (one
+    silhouette lost it) never turns the facing round; the same shoe in every
+    silhouette does, after ``facing_flip_frames`` frames running."""
+    from mocap.engine import EngineParams
+    from mocap.engine.facing import TURNED, FeetFacing
+    from mocap.fusion import legs
+
+    solids, ax = _shoe_and_shank(200, 0.26, 0.10)
+    whole = silhouettes(rig, solids)
+    lost = [m.copy() for m in whole]
+    shoe_only = silhouettes(rig, solids[:1])[1]
+    lost[1][(shoe_only > 0) & (silhouettes(rig, solids[1:])[1] == 0)] = 0
+    hips = np.array([0.1, 0.0, 0.9])
+    assert legs.toe_facing(rig, rig.names, lost, hips) is not None
+    assert legs.toe_facing(rig, rig.names, lost, hips, miss_share=0.0) is None
+    against = -ax
+    for masks, turns in ((lost, False), (whole, True)):
+        params = EngineParams()
+        feet = FeetFacing(params)
+        feet.assumed = False
+        what = [feet.step(rig, rig.names, masks, hips, against, k)[1]
+                for k in range(1, 2 + params.facing_flip_frames)]
+        assert (TURNED in what) == turns, what

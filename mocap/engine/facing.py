@@ -19,6 +19,16 @@ from mocap.engine.params import EngineParams
 from mocap.fusion import legs
 from mocap.model.rig import Rig
 
+STRICT = 0.0
+"""The share of the silhouettes that may have lost a shoe when the feet are asked to
+turn a track back (:func:`mocap.fusion.legs.toe_facing`'s ``miss_share``): none. On
+the tuning kicks (varieties 1-32) the strict hull's shoes pointed more than 120
+degrees off the body in 0 of 2304 answers, and the right way in 131 of their 132
+answers in the frames where the track had turned round; the shoes of a hull that lets
+one silhouette more rule a point out, in 7.8 % of 218 (white shoes on a light floor
+seen by four cameras turned two tracks round). The first frames' facing takes those
+too: there the alternative is the arc's guess."""
+
 FROM_FEET, TURNED = "from the feet", "turned back"
 """What :meth:`FeetFacing.step` may report: the first frames' facing taken from the
 feet; a track turned half round turned back by them."""
@@ -53,8 +63,9 @@ class FeetFacing:
         :data:`FROM_FEET` or :data:`TURNED`).
 
         While the facing is the arc's guess it becomes the feet's as soon as a shoe
-        shows which way they point. After that, every ``facing_check_every`` frames:
-        where the feet have pointed more than ``facing_flip_angle`` off the facing for
+        shows which way they point. After that, every ``facing_check_every`` frames,
+        with the shoes of the strict hull only (:data:`STRICT`): where the feet have
+        pointed more than ``facing_flip_angle`` off the facing for
         ``facing_flip_frames`` frames running, the facing becomes theirs (the caller
         starts the track again). Frames where no shoe tells leave the count as it is; a
         frame where the feet agree within a right angle clears it.
@@ -76,7 +87,7 @@ class FeetFacing:
             return toes, FROM_FEET
         if prm.facing_flip_frames <= 0 or frame % prm.facing_check_every:
             return facing, None
-        toes = legs.toe_facing(rig, names, masks, mid_hip)
+        toes = legs.toe_facing(rig, names, masks, mid_hip, miss_share=STRICT)
         if toes is None:
             return facing, None
         cos = float(toes @ facing)

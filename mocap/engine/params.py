@@ -133,7 +133,20 @@ class EngineParams:
             every ``facing_check_every`` frames (2-5 ms of the hull each time).
             Chosen on studio varieties 1-16 (kick, 4 s; never on 1000 and up): the
             mean of the takes' pooled medians 119 -> 112 mm (every frame), 106.4 ->
-            105.7 (every second frame); the own look within 3 mm.
+            105.7 (every second frame); the own look within 3 mm. Twenty-first
+            session: a kick's turn or a dance's spin hands the hull's sign-free
+            shoulder line the wrong sign for 5-24 frames, and the feet, right in 37
+            of the 39 such frames of the tuning kicks where they answered, took 6
+            frames to turn it back. Now asked every frame, and 2 answers running of
+            the strict hull's shoes (:data:`mocap.engine.facing.STRICT`) turn it:
+            with the shoes' new shape limits (:func:`mocap.fusion.legs.toe_facing`)
+            the mean of the pooled medians of varieties 1-16's kicks 84.8 -> 68.7
+            mm, of 17-32's 61.4 -> 60.3, of 1-12's dance_a and walk 84.3 -> 76.4.
+            Steps on the way (1-16's kicks; 1-12's dance_a and walk): 3 answers of
+            the looser hull every frame 81.0; 84.1, 2 of them 81.6; 85.2 (a walk
+            turned round by two wrong answers); the shoes' shapes alone 72.1; 77.3;
+            they and 3 answers of the looser hull 70.7; 77.3; they and 3 of the
+            strict hull's 69.2; 77.6.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
@@ -198,9 +211,9 @@ class EngineParams:
     hands_side_slope: float = 0.5
     hands_crossed: float = 0.3
     toe_facing_frames: int = 15
-    facing_flip_frames: int = 6
+    facing_flip_frames: int = 2
     facing_flip_angle: float = 120.0
-    facing_check_every: int = 2
+    facing_check_every: int = 1
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05

@@ -271,10 +271,12 @@ def floor_blob(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], near: np.ndarray,
     half: float = 0.2, cell: float = 0.01, zs: Sequence[float] = (0.03, 0.06),
     min_cells: int = 30, ankle_z: float = 0.13, min_ankle_cells: int = 5, misses: int = 0,
+    min_elongation: float = 2.0,
 ) -> FloorBlob | None:
     """The hull's connected region near the floor that holds ``near`` (x, y) (its
     slices at ``zs``), with the leg's cross-section over it at ``ankle_z``; None when
-    it is too small or too round to have a direction. ``misses``: silhouettes that may
+    it is too small or too round to have a direction (the variance along its long
+    axis under ``min_elongation`` times that across). ``misses``: silhouettes that may
     rule a point out and it still counts as in the hull (0: the strict hull)."""
     n = int(np.ceil(2 * half / cell)) | 1
     grid = SliceGrid((float(near[0]), float(near[1])), n, cell, (*zs, ankle_z))
@@ -293,7 +295,7 @@ def floor_blob(
     pts = grid.to_world(np.stack([xs, ys], axis=1))
     mean = pts.mean(axis=0)
     w, v = np.linalg.eigh(np.cov((pts - mean).T))
-    if w[1] < 2.0 * max(w[0], 1e-12):  # long over short spread below sqrt(2)
+    if w[1] < min_elongation * max(w[0], 1e-12):
         return None
     along = (pts - mean) @ v[:, 1]
     across = (pts - mean) @ v[:, 0]

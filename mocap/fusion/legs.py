@@ -138,8 +138,9 @@ def heel_end(blob: hull.FloorBlob, clear: float = 0.25) -> int | None:
 
 def toe_facing(
     rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray], centre: np.ndarray,
-    half: float = 0.4, cell: float = 0.02, min_cells: int = 8, max_shoe: float = 0.36,
-    min_offset: float = 0.03, miss_share: float = 0.25,
+    half: float = 0.4, cell: float = 0.02, min_cells: int = 8, min_shoe: float = 0.18,
+    max_shoe: float = 0.36, min_offset: float = 0.03, miss_share: float = 0.25,
+    min_elongation: float = 1.5,
 ) -> np.ndarray | None:
     """The way the feet point: each shoe in the hull near the floor within ``half``
     metres of ``centre`` (x, y) (:func:`mocap.fusion.hull.floor_blob`) reaches further
@@ -147,6 +148,14 @@ def toe_facing(
     so its centroid lies at least ``min_offset`` m in front of the ankle's
     cross-section. (3,) unit horizontal, the mean of the shoes' directions, or None
     when no shoe tells or two disagree by more than a right angle.
+
+    A shoe is a region between ``min_shoe`` and ``max_shoe`` long whose spread along
+    its long axis is at least ``min_elongation`` times that across (variances); the
+    hull's region of a shoe seen by a few cameras from its sides only is wide (tuning
+    variety 8: 23 by 21 cm, five cameras and no top one), and a shorter one is part of
+    a shoe, often the heel alone where a white shoe's toe matches a light floor, which
+    points backwards (on the tuning kicks 1.3-3.8 % of the shoes under 18 cm long
+    point more than 120 degrees off the body, 0.2-0.4 % of those 18-27 cm long).
 
     The strict hull is asked first; where it has no shoe, one silhouette more at a
     time may have lost it, up to ``miss_share`` of them
@@ -165,9 +174,9 @@ def toe_facing(
             if stats[k, cv2.CC_STAT_AREA] < min_cells:
                 continue
             blob = hull.floor_blob(rig, names, masks, grid.to_world(centroids[k][None])[0],
-                                   misses=misses)
-            if blob is None or blob.ankle is None or blob.length > max_shoe:
-                continue  # no leg over it, or not one shoe (both feet together)
+                                   misses=misses, min_elongation=min_elongation)
+            if blob is None or blob.ankle is None or not min_shoe <= blob.length <= max_shoe:
+                continue  # no leg over it, not one shoe (both feet together), or part of one
             d = blob.centre - blob.ankle
             length = float(np.linalg.norm(d))
             if length >= min_offset:
