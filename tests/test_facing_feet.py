@@ -59,10 +59,14 @@ def test_the_shoes_in_the_exact_silhouettes_point_forward(initial_pose):
     assert abs(_degrees(toes) - 90.0) < 20.0
 
 
-@pytest.mark.parametrize("frames_allowed, forward", [(15, True), (0, False)])
-def test_the_engine_faces_the_way_the_feet_point(initial_pose, frames_allowed, forward):
+@pytest.mark.parametrize("frames_allowed, flip_frames, forward",
+                         [(15, 0, True), (0, 0, False), (0, 2, True)])
+def test_the_engine_faces_the_way_the_feet_point(initial_pose, frames_allowed, flip_frames,
+                                                  forward):
+    """From the first frames' shoes; without them the arc's wrong guess stands, unless
+    the feet, asked every frame, turn the track round (2 frames running)."""
     rig, body, plates, frames, _, _ = initial_pose
-    params = EngineParams(toe_facing_frames=frames_allowed)
+    params = EngineParams(toe_facing_frames=frames_allowed, facing_flip_frames=flip_frames)
     with Engine(rig, body, plates, params) as engine:
         for f in frames[:3]:
             engine.process(f)
