@@ -177,21 +177,30 @@ def test_floor_blob_is_the_shoe(rig, yaw):
     assert 0.22 < blob.length < 0.32
 
 
+def _shoe_and_shank(yaw, length=0.26, width=0.10, heel_at=-0.09, centre=(0.1, 0.0)):
+    """A shoe box ``length`` x ``width`` x 8 cm on the floor at ``centre`` (x, y),
+    pointing along ``yaw`` degrees, and a shank column rising from ``heel_at`` m along
+    it: ([shoe, shank] corner points, the shoe's unit direction (3,), the heel (3,))."""
+    y = np.radians(yaw)
+    ax = np.array([np.cos(y), np.sin(y), 0.0])
+    side = np.array([-np.sin(y), np.cos(y), 0.0])
+    c = np.array([*centre, 0.0])
+    shoe = np.array([c + a * ax + b * side + [0, 0, z] for a in (-length / 2, length / 2)
+                     for b in (-width / 2, width / 2) for z in (0.0, 0.08)])
+    heel = c + heel_at * ax
+    shank = np.array([heel + a * ax + b * side + [0, 0, z] for a in (-0.04, 0.04)
+                      for b in (-0.04, 0.04) for z in (0.08, 0.45)])
+    return [shoe, shank], ax, heel
+
+
 @pytest.mark.parametrize("yaw", [0, 100, 230])
 def test_floor_blob_ankle_tells_the_heel_from_the_toe(rig, yaw):
     """A shoe box with a shank column rising from its back end: the ankle section
     lies over the heel end, and the toe is the other end, whatever the facing."""
     from mocap.fusion.legs import heel_end
 
-    y = np.radians(yaw)
-    ax = np.array([np.cos(y), np.sin(y), 0.0])
-    side = np.array([-np.sin(y), np.cos(y), 0.0])
     c = np.array([-0.2, 0.25, 0.0])
-    shoe = np.array([c + a * ax + b * side + [0, 0, z] for a in (-0.13, 0.13)
-                     for b in (-0.05, 0.05) for z in (0.0, 0.08)])
-    heel = c - 0.09 * ax
-    shank = np.array([heel + a * ax + b * side + [0, 0, z] for a in (-0.04, 0.04)
-                      for b in (-0.04, 0.04) for z in (0.08, 0.45)])
+    (shoe, shank), ax, heel = _shoe_and_shank(yaw, centre=c[:2])
     blob = hull.floor_blob(rig, rig.names, silhouettes(rig, [shoe, shank]), c[:2])
     assert blob is not None and blob.ankle is not None
     assert np.linalg.norm(blob.ankle - heel[:2]) < 0.04
@@ -270,27 +279,11 @@ def test_a_head_off_the_axis_is_still_a_neck_from_the_shoulders():
     np.testing.assert_allclose(hip, torso - [0.0, 0.0, body.shoulder_height], atol=1e-9)
 
 
-def _shoe_and_shank(yaw, length, width, heel_at=-0.09):
-    """A shoe box ``length`` x ``width`` x 8 cm on the floor, pointing along ``yaw``,
-    and a shank column rising from ``heel_at`` m along it (its middle at the origin's
-    side, x 0.1)."""
-    y = np.radians(yaw)
-    ax = np.array([np.cos(y), np.sin(y), 0.0])
-    side = np.array([-np.sin(y), np.cos(y), 0.0])
-    c = np.array([0.1, 0.0, 0.0])
-    shoe = np.array([c + a * ax + b * side + [0, 0, z] for a in (-length / 2, length / 2)
-                     for b in (-width / 2, width / 2) for z in (0.0, 0.08)])
-    heel = c + heel_at * ax
-    shank = np.array([heel + a * ax + b * side + [0, 0, z] for a in (-0.04, 0.04)
-                      for b in (-0.04, 0.04) for z in (0.08, 0.45)])
-    return [shoe, shank], ax
-
-
 @pytest.mark.parametrize("yaw", [20, 200])
 def test_toe_facing_points_from_the_ankle_to_the_toes(rig, yaw):
     from mocap.fusion import legs
 
-    solids, ax = _shoe_and_shank(yaw, 0.26, 0.10)
+    solids, ax, _ = _shoe_and_shank(yaw, 0.26, 0.10)
     toes = legs.toe_facing(rig, rig.names, silhouettes(rig, solids), np.zeros(3))
     assert toes is not None and np.degrees(np.arccos(toes @ ax)) < 20
 
@@ -304,12 +297,12 @@ def test_toe_facing_takes_a_wide_shoe_and_not_a_short_one(rig, yaw):
     where it would have said the feet point backwards."""
     from mocap.fusion import legs
 
-    solids, ax = _shoe_and_shank(yaw, 0.24, 0.18)
+    solids, ax, _ = _shoe_and_shank(yaw, 0.24, 0.18)
     masks = silhouettes(rig, solids)
     toes = legs.toe_facing(rig, rig.names, masks, np.zeros(3))
     assert toes is not None and np.degrees(np.arccos(toes @ ax)) < 20
     assert legs.toe_facing(rig, rig.names, masks, np.zeros(3), min_elongation=2.0) is None
-    heel_only, _ = _shoe_and_shank(yaw, 0.14, 0.08, heel_at=0.04)
+    heel_only, _, _ = _shoe_and_shank(yaw, 0.14, 0.08, heel_at=0.04)
     masks = silhouettes(rig, heel_only)
     assert legs.toe_facing(rig, rig.names, masks, np.zeros(3)) is None
     backwards = legs.toe_facing(rig, rig.names, masks, np.zeros(3), min_shoe=0.0)
@@ -324,7 +317,7 @@ def test_the_feet_turn_a_track_back_from_the_strict_hull_only(rig):
     from mocap.engine.facing import TURNED, FeetFacing
     from mocap.fusion import legs
 
-    solids, ax = _shoe_and_shank(200, 0.26, 0.10)
+    solids, ax, _ = _shoe_and_shank(200, 0.26, 0.10)
     whole = silhouettes(rig, solids)
     lost = [m.copy() for m in whole]
     shoe_only = silhouettes(rig, solids[:1])[1]
