@@ -48,6 +48,8 @@ class NodeInfo:
     joins: int = 0
     records: int = 0
     used: int = 0
+    last_frame: int = -1  # the highest frame counter of its records
+    leaving: int | None = None  # it said its frames end with this one, not yet all come
     late: int = 0
     offset_ms: float = float("nan")
     latency_ms: deque = field(default_factory=lambda: deque(maxlen=2000))  # the last ones
@@ -183,13 +185,19 @@ class Fusion:
 
     def _on_leave(self, query) -> None:
         try:
-            cam = str(wire.loads(query.payload.to_bytes() if query.payload else b"",
-                                 "leave").get("camera"))
+            said = wire.loads(query.payload.to_bytes() if query.payload else b"", "leave")
+            cam = str(said.get("camera"))
         except wire.WireError:
             return
         if cam in self.nodes:
             with self._cv:
-                self.nodes[cam].ended = True
+                info = self.nodes[cam]
+                last = said.get("last")
+                if isinstance(last, int) and last > info.last_frame:
+                    info.leaving = last  # ended once that record has come (a query may
+                    # overtake the node's last record)
+                else:
+                    info.ended = True
                 self._cv.notify_all()
         query.reply(query.key_expr, wire.dumps({"ok": True}))
 
@@ -205,13 +213,15 @@ class Fusion:
         info = self.nodes[cam]
         with self._cv:
             if sample.kind == zenoh.SampleKind.PUT:
-                info.live, info.ended = True, False
+                info.live, info.ended, info.leaving = True, False, None
                 info.joins += 1
                 kind = "joined" if info.joins == 1 else "rejoined"
                 if info.joins > 1:
                     info.back_at = self.clock()
             else:
                 info.live = False
+                if info.leaving is not None:  # it said goodbye; its last record is lost
+                    info.ended, info.leaving = True, None
                 kind = "ended" if info.ended else "stopped"  # its frames' end, or a fault
             self._cv.notify_all()
         self._event(kind, cam)
@@ -240,6 +250,10 @@ class Fusion:
             return
         with self._cv:
             info.records += 1
+            info.last_frame = max(info.last_frame, int(head["frame"]))
+            if info.leaving is not None and info.last_frame >= info.leaving:
+                info.ended, info.leaving = True, None
+                self._cv.notify_all()
             info.offset_ms = 1000 * float(head["offset"])
             info.latency_ms.append(1000 * (now - stamp))
             if self.epoch is None:

@@ -83,6 +83,7 @@ class CameraNode:
         self._hint_frame = -1
         self._lost_frame = -1
         self._reset_done = -1
+        self._last_sent = -1  # the frame counter of the last record sent
         self._epoch: float | None = None  # the session's epoch, fusion clock
         self._fps = float(rig.fps)
         self._offsets: deque = deque(maxlen=8)  # (rtt, offset) of recent clock queries
@@ -338,13 +339,15 @@ class CameraNode:
         payload, png = wire.encode_record(rec, frame, stamp, offset, self.clock())
         s.put(k.record(self.camera), payload, attachment=png)
         self.stats.frames += 1
+        self._last_sent = frame
 
     def end(self) -> None:
-        """Tell the fusion this camera's frames have ended (a take's end), and wait for
-        its answer: the liveliness token goes only after, so the fusion does not take
-        the end for a fault."""
-        for _ in self.session.get(self.keys.leave, payload=wire.dumps({"camera": self.camera}),
-                                  timeout=2.0):
+        """Tell the fusion this camera's frames have ended (a take's end), and after which
+        frame (its last record may come after this query), and wait for its answer: the
+        liveliness token goes only after, so the fusion does not take the end for a
+        fault."""
+        said = {"camera": self.camera, "last": self._last_sent}
+        for _ in self.session.get(self.keys.leave, payload=wire.dumps(said), timeout=2.0):
             pass
 
     def close(self) -> None:
