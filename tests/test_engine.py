@@ -128,6 +128,35 @@ def test_trunk_from_the_hull_beats_the_papers_trunk():
     assert hull_err < 0.05 and hull_err < paper_err, (hull_err, paper_err)
 
 
+def test_a_head_above_a_hull_that_lost_the_shirt_lifts_the_trunk(tmp_path):
+    """Studio variety 12 (a tuning variety): a yellow shirt before a yellow wall. In
+    the initial pose half the eight side views lose the shirt, the head and the arms,
+    so the hull's trunk is the shorts, 0.4 m low, and the head is looked for (and not
+    found) above it. The views that see the head agree on it well above the hull's
+    top, where the views that lost it see background: the trunk goes up to it."""
+    from app.matrix import Cell, render_cell
+    from app.take import Take
+    from mocap.model import Recording
+
+    path = render_cell(Cell(12, "kick", 0.3, 0), tmp_path)  # as the matrix renders it
+    take = Take.open(path)
+    frames = list(take.frames())[:4]
+    truth = [p.positions for p in Recording.load(path / "truth.jsonl").poses][:4]
+    err = {}
+    for above in (0.0, EngineParams().head_above):
+        engine = Engine(take.rig, take.body, take.backgrounds,
+                        EngineParams(head_above=above, processes=1))
+        est = np.array([engine.process(f).positions for f in frames])
+        e = np.linalg.norm(est - np.array(truth), axis=2)
+        head = e[np.isfinite(e[:, J["head"]]), J["head"]]
+        err[above] = (np.nanmedian(e[:, J["torso"]]),
+                      np.median(head) if len(head) else np.inf, len(head) / len(e))
+    # the failure class is there without it: the torso 0.43 m off, no head
+    assert err[0.0][0] > 0.3 and err[0.0][2] < 0.5, err
+    assert err[EngineParams().head_above][0] < 0.05, err  # (0.01)
+    assert err[EngineParams().head_above][1] < 0.05, err  # (0.01)
+
+
 def kick_frames(n):
     """The studio rig, body, plates and ``n`` kick frame sets, camera h2 missing in the
     seventh."""

@@ -358,11 +358,24 @@ class Engine:
             # no contour maximum at the head (arms raised around it): the hull's top
             pos[JI["head"]], conf[JI["head"]] = trunk_fit.top, 0.4
             diag.views["head"] = ["hull"]
+        from_head = prm.trunk_from_head
+        seen_by = diag.views.get("head", [])
+        if trunk_fit is not None and prm.head_above > 0 and (
+                len(seen_by) < 3 or seen_by == ["hull"]):
+            # the hull may have lost its top (a shirt of the wall's colour)
+            r = trunk.head_above_hull(
+                rig, records, side_found, trunk_fit, body, prm.max_stereo_error,
+                (mid_hip[2] + 0.1, 2.6), prm.head_above, prm.head_gap,
+                prm.head_lost_views, prm.head_lost_drop)
+            if r is not None and len(r[2]) > (0 if seen_by == ["hull"] else len(seen_by)):
+                put("head", r, 0.8)
+                diag.head_above_hull = True
+                from_head = prm.head_above
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
             if trunk_fit is not None:
                 mid_hip, mid_sh, up = trunk.hull_trunk(trunk_fit, body, head,
-                                                       prm.trunk_from_head, prm.trunk_slack)
+                                                       from_head, prm.trunk_slack)
             else:
                 mid_hip, mid_sh, up = trunk.paper_trunk(self.top, top_rec, body, mid_hip, head)
             c_trunk = 0.9 if trunk_fit is not None else (

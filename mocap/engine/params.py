@@ -102,6 +102,14 @@ class EngineParams:
             update the facing (fully trusted from ``flat_below + 0.3``).
         head_radius: metres from the hull trunk's axis end (a trunk and a head above
             the torso) within which the head top must lie.
+        head_above, head_gap, head_lost_views, head_lost_drop: where fewer than three
+            views found the head within ``head_radius`` (or only the hull's top), a
+            head three or more views agree on within ``head_above`` metres of the axis
+            end, more than ``head_gap`` above the hull's top, with ``head_lost_views``
+            views whose silhouette holds nothing as high as ``head_lost_drop`` below
+            it, is the head, and the trunk slides up to it by as much as
+            ``head_above`` (:func:`mocap.fusion.trunk.head_above_hull`: the hull lost
+            its top, a shirt before a wall of its colour); 0: never.
         velocity_damping: the priors of the next frame are the positions moved by
             this share of their last step (constant velocity, damped).
         foot_search_below: height (m) under which a view that lost a foot's label
@@ -208,6 +216,10 @@ class EngineParams:
     toe_search_px: float = 10.0
     toe_max_move: float = 0.08
     head_radius: float = 0.3
+    head_above: float = 0.7
+    head_gap: float = 0.15
+    head_lost_views: int = 2
+    head_lost_drop: float = 0.25
     hands_side_slope: float = 0.5
     hands_crossed: float = 0.3
     toe_facing_frames: int = 15

@@ -35,6 +35,8 @@ class Diagnostics:
             this frame (their labels had contradicted the body for a while), and
             ``"facing"`` where the facing was turned to the feet's and the track
             started again (:attr:`~mocap.engine.params.EngineParams.facing_flip_frames`).
+        head_above_hull: the head was found above a hull that lost its top, and the
+            trunk went up to it (:func:`mocap.fusion.trunk.head_above_hull`).
     """
 
     records: dict[str, ViewRecord] = field(default_factory=dict)
@@ -45,6 +47,7 @@ class Diagnostics:
     not_visible: list[str] = field(default_factory=list)
     lost: bool = False
     swapped: list[str] = field(default_factory=list)
+    head_above_hull: bool = False
     ik: np.ndarray = field(default_factory=lambda: np.full((4, 3), np.nan))
     views: dict[str, list[str]] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)

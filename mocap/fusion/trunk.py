@@ -140,6 +140,43 @@ def place_trunk(mid_hip: np.ndarray, mid_sh: np.ndarray, up: np.ndarray,
     }
 
 
+def head_above_hull(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
+                    fit: Trunk, body: Body, threshold: float, z_range, above: float,
+                    gap: float, lost_views: int, drop: float):
+    """The head top where the hull lost its top: a head that at least three views agree
+    on within ``above`` metres of the hull trunk's axis end (not ``head_radius``), more
+    than ``gap`` above the hull's top, with at least ``lost_views`` of the views
+    ``cams`` holding no silhouette pixel as high in their image as ``drop`` metres
+    below it (:func:`lost_below`). A shirt before a wall of its colour is lost in
+    half the views (tuning variety 12: four of eight), and with it the head and the
+    arms; the hull's trunk is then the hips, 0.4 m low, and the head within reach of
+    it is nothing or a shoulder. Arms raised over the head are in every view's
+    silhouette: they are not taken for it. A :func:`find_head` result or None."""
+    end = fit.centre + fit.up * (body.shoulder_height + body.head_top_above_shoulders)
+    r = find_head(rig, records, cams, None, threshold, (end, above), z_range)
+    if r is None or len(r[2]) < 3:
+        return None
+    top_z = fit.top[2] if fit.top is not None else end[2]
+    if r[0][2] <= top_z + gap or lost_below(rig, records, cams, r[0], drop) < lost_views:
+        return None
+    return r
+
+
+def lost_below(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
+               point: np.ndarray, drop: float) -> int:
+    """How many of the views ``cams`` have their silhouette's top row below where the
+    point ``drop`` metres under ``point`` (3,) projects, inside the image: views that
+    lost the person from there up."""
+    low = np.asarray(point, dtype=np.float64) - np.array([0.0, 0.0, drop])
+    rows = rig.project(low[None], list(cams))[:, 0, 1]
+    n = 0
+    for name, y in zip(cams, rows, strict=True):
+        box = records[name].box
+        if box is not None and 0 <= y < rig[name].size[1] and box[1] > y:
+            n += 1
+    return n
+
+
 def find_head(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
               prior: np.ndarray | None, threshold: float, reach, z_range):
     """The head top from its labelled feature in the views ``cams``; when fewer than
