@@ -333,3 +333,29 @@ def test_the_feet_turn_a_track_back_from_the_strict_hull_only(rig):
         what = [feet.step(rig, rig.names, masks, hips, against, k)[1]
                 for k in range(1, 2 + params.facing_flip_frames)]
         assert (TURNED in what) == turns, what
+
+
+def test_views_that_lost_the_person_from_a_height_up_are_counted(rig):
+    """:func:`mocap.fusion.trunk.lost_below`: a view whose silhouette's top row lies
+    below where a point 0.25 m under the head top projects lost the head; the same
+    count from the record's box or, for a record sent without one, its mask."""
+    from mocap.fusion.trunk import lost_below
+    from mocap.views.analyzer import ViewRecord
+
+    head = np.array([0.0, 0.0, 1.7])
+    sides = [c.name for c in rig.by_role("side")]
+    records, bare = {}, {}
+    for i, name in enumerate(sides):
+        cam = rig[name]
+        w, h = cam.size
+        # the first two views keep nothing above 1.0 m, the others reach 1.6 m
+        z = 1.0 if i < 2 else 1.6
+        top = int(cam.project(np.array([[0.0, 0.0, z]]))[0, 1])
+        mask = np.zeros((h, w), np.uint8)
+        mask[top:h] = 255
+        records[name] = ViewRecord(camera=name, role="side", found=True, mask=mask,
+                                   box=(0, top, w, h))
+        bare[name] = ViewRecord(camera=name, role="side", found=True, mask=mask)
+    assert lost_below(rig, records, sides, head, 0.25) == 2
+    assert lost_below(rig, bare, sides, head, 0.25) == 2
+    assert lost_below(rig, records, sides, head, 0.8) == 0  # 0.9 m: inside them all
