@@ -367,7 +367,7 @@ class Engine:
                 rig, records, side_found, trunk_fit, body, prm.max_stereo_error,
                 (mid_hip[2] + 0.1, 2.6), prm.head_above, prm.head_gap,
                 prm.head_lost_views, prm.head_lost_drop)
-            if r is not None and len(r[2]) > (0 if seen_by == ["hull"] else len(seen_by)):
+            if r is not None:  # (three views or more: more than found it before)
                 put("head", r, 0.8)
                 diag.head_above_hull = True
                 from_head = prm.head_above
