@@ -358,7 +358,6 @@ class Engine:
             # no contour maximum at the head (arms raised around it): the hull's top
             pos[JI["head"]], conf[JI["head"]] = trunk_fit.top, 0.4
             diag.views["head"] = ["hull"]
-        from_head = prm.trunk_from_head
         seen_by = diag.views.get("head", [])
         if trunk_fit is not None and prm.head_above > 0 and (
                 len(seen_by) < 3 or seen_by == ["hull"]):
@@ -370,12 +369,13 @@ class Engine:
             if r is not None:  # (three views or more: more than found it before)
                 put("head", r, 0.8)
                 diag.head_above_hull = True
-                from_head = prm.head_above
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
-            if trunk_fit is not None:
+            if diag.head_above_hull:  # (the hull's axis is the hips' alone)
+                mid_hip, mid_sh, up = trunk.trunk_to_head(trunk_fit.centre, head, body)
+            elif trunk_fit is not None:
                 mid_hip, mid_sh, up = trunk.hull_trunk(trunk_fit, body, head,
-                                                       from_head, prm.trunk_slack)
+                                                       prm.trunk_from_head, prm.trunk_slack)
             else:
                 mid_hip, mid_sh, up = trunk.paper_trunk(self.top, top_rec, body, mid_hip, head)
             c_trunk = 0.9 if trunk_fit is not None else (

@@ -107,9 +107,10 @@ class EngineParams:
             head three or more views agree on within ``head_above`` metres of the axis
             end, more than ``head_gap`` above the hull's top, with ``head_lost_views``
             views whose silhouette holds nothing as high as ``head_lost_drop`` below
-            it, is the head, and the trunk slides up to it by as much as
-            ``head_above`` (:func:`mocap.fusion.trunk.head_above_hull`: the hull lost
-            its top, a shirt before a wall of its colour); 0: never.
+            it, is the head (:func:`mocap.fusion.trunk.head_above_hull`: the hull
+            lost its top, a shirt before a wall of its colour), and the trunk lies
+            on the line from the hull's centre to it
+            (:func:`mocap.fusion.trunk.trunk_to_head`); 0: never.
         velocity_damping: the priors of the next frame are the positions moved by
             this share of their last step (constant velocity, damped).
         foot_search_below: height (m) under which a view that lost a foot's label

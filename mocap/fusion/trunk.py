@@ -162,6 +162,20 @@ def head_above_hull(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[
     return r
 
 
+def trunk_to_head(base: np.ndarray, head: np.ndarray, body: Body
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mid_hip, mid_shoulder, upper trunk's unit direction), each (3,), on the line
+    from ``base`` (3,) to the head top ``head`` (3,): the mid-shoulder point
+    ``head_top_above_shoulders`` below the head along it, the pelvis two
+    ``shoulder_height`` further. For a hull that lost its top
+    (:func:`head_above_hull`), whose centre is the hips' and whose axis is theirs
+    alone, so says nothing of the upper trunk's lean."""
+    u = np.asarray(head, dtype=np.float64) - base
+    u = u / np.linalg.norm(u)
+    mid_sh = head - u * body.head_top_above_shoulders
+    return mid_sh - u * (2 * body.shoulder_height), mid_sh, u
+
+
 def lost_below(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
                point: np.ndarray, drop: float) -> int:
     """How many of the views ``cams`` have their silhouette's top row below where the
