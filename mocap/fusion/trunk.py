@@ -152,11 +152,11 @@ def head_above_hull(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[
     arms; the hull's trunk is then the hips, 0.4 m low, and the head within reach of
     it is nothing or a shoulder. Arms raised over the head are in every view's
     silhouette: they are not taken for it. A :func:`find_head` result or None."""
-    end = fit.centre + fit.up * (body.shoulder_height + body.head_top_above_shoulders)
-    r = find_head(rig, records, cams, None, threshold, (end, above), z_range)
+    reach = head_reach(body, fit.centre, fit, above)
+    r = find_head(rig, records, cams, None, threshold, reach, z_range)
     if r is None or len(r[2]) < 3:
         return None
-    top_z = fit.top[2] if fit.top is not None else end[2]
+    top_z = fit.top[2] if fit.top is not None else reach[0][2]
     if r[0][2] <= top_z + gap or lost_below(rig, records, cams, r[0], drop) < lost_views:
         return None
     return r
