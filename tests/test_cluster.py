@@ -299,6 +299,7 @@ def test_records_and_floor_blocks_cross_the_wire_unchanged(take):
         for name in ("centroid", "start", "maxima", "contour", "colour_hands"):
             assert np.array_equal(getattr(back, name), getattr(rec, name), equal_nan=True)
         assert back.features.keys() == rec.features.keys()
+        assert back.own_top == rec.own_top
         assert len(payload) + len(blob) < 40_000  # a VGA view's record on the wire
         json.loads(payload, parse_constant=lambda c: pytest.fail(f"{c} in a payload"))
     blocks = (np.random.default_rng(0).random((120, 160)) > 0.5).astype(np.uint8) * 255
@@ -308,6 +309,10 @@ def test_records_and_floor_blocks_cross_the_wire_unchanged(take):
         wire.loads(b'{"wire": 2}', "record")
     with pytest.raises(wire.WireError, match="not a JSON object"):
         wire.loads(b"\x00garbage", "pose")
+    import dataclasses
+
+    stacked = dataclasses.replace(next(iter(records.values())), own_top=57)
+    assert wire.decode_record(*wire.encode_record(stacked, 0, 0.0, 0.0, 0.0))[1].own_top == 57
     payload, blob = wire.encode_record(next(iter(records.values())), 0, 0.0, 0.0, 0.0)
     with pytest.raises(wire.WireError, match="blobs"):
         wire.decode_record(payload, blob[:100])

@@ -270,6 +270,46 @@ def test_regions_near_the_largest_are_joined_to_it_and_only_the_gap_is_filled():
     assert rows.min() > 93 - 9 and rows.max() < 100  # only the band between them added
 
 
+def test_a_region_stacked_above_across_a_wide_band_joins_and_the_band_is_filled_by_columns():
+    """The shirt of the wall's colour cuts the person across a band wider than
+    ``join_px``: the head and shoulders above it join the legs, the band between them
+    filled column by column where both are (no lens beyond either); a region beside
+    the person, or one too small, or one across too wide a band, stays out."""
+    from mocap.views.regions import largest_component
+
+    m = np.zeros((300, 240), np.uint8)
+    cv2.rectangle(m, (90, 150), (150, 290), 255, -1)  # the legs: the largest, 61 x 141
+    cv2.rectangle(m, (80, 40), (160, 110), 255, -1)  # head and shoulders, 39 px above
+    cv2.rectangle(m, (200, 60), (230, 200), 255, -1)  # beside them: a door's edge
+    cv2.rectangle(m, (110, 20), (114, 24), 255, -1)  # a speck above the head
+    area = 0.002
+    plain = largest_component(m, area, join_px=9) > 0
+    assert plain[200, 120] and not plain[60, 120]  # the legs alone, as before
+    got = largest_component(m, area, join_px=9, stack_gap=0.2, stack_min=0.3) > 0
+    assert got[60, 120] and got[200, 120]
+    assert got[130, 91] and got[130, 149]  # the band, over the columns both hold
+    assert not got[130, 85] and not got[130, 155]  # not beyond the legs' columns
+    assert not got[100, 215] and not got[22, 112]  # beside; too small
+    assert cv2.connectedComponents(got.view(np.uint8), connectivity=8)[0] == 2
+    # 39 px of a 271 px tall person is 14 %: a limit of 10 % keeps them apart
+    apart = largest_component(m, area, join_px=9, stack_gap=0.1, stack_min=0.3) > 0
+    assert not apart[60, 120]
+    # a narrower region (a head alone over a shirt lost whole) stays out by default
+    head = m.copy()
+    head[40:111] = 0
+    cv2.rectangle(head, (105, 60), (135, 110), 255, -1)  # 31 px wide over 61
+    assert not (largest_component(head, area, stack_gap=0.2, stack_min=0.02) > 0)[80, 120]
+    assert (largest_component(head, area, stack_gap=0.2, stack_min=0.02,
+                              stack_width=0.4) > 0)[80, 120]
+    # a region below joins as well (the shoes under lost shins)
+    m2 = m.copy()
+    cv2.rectangle(m2, (95, 30), (145, 100), 255, -1)
+    m2[150:, :] = 0
+    cv2.rectangle(m2, (100, 140), (140, 160), 255, -1)  # 39 px below the trunk
+    below = largest_component(m2, area, stack_gap=0.3, stack_min=0.1, stack_width=0.4) > 0
+    assert below[150, 120] and below[120, 120] and not below[120, 97]
+
+
 def test_a_band_of_the_backgrounds_colour_across_the_person_does_not_cut_them_in_two():
     """A shaded hem of the wall's own colour cuts the silhouette at the waist: the
     largest region alone would be the legs; the trunk above the band is kept."""
@@ -286,5 +326,5 @@ def test_a_band_of_the_backgrounds_colour_across_the_person_does_not_cut_them_in
     got = silhouette(img, bg) > 0
     assert got[75, 160] and got[170, 160]
     assert cv2.connectedComponents(got.view(np.uint8), connectivity=8)[0] == 2
-    legs_only = silhouette(img, bg, SilhouetteParams(join_px=0)) > 0
+    legs_only = silhouette(img, bg, SilhouetteParams(join_px=0, stack_gap=0.0)) > 0
     assert legs_only[170, 160] and not legs_only[75, 160]

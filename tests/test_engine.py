@@ -157,6 +157,36 @@ def test_a_head_above_a_hull_that_lost_the_shirt_lifts_the_trunk(tmp_path):
     assert err[EngineParams().head_above][1] < 0.05, err  # (0.01)
 
 
+def test_head_and_shoulders_stacked_over_a_lost_shirt_join_the_legs(tmp_path):
+    """Studio variety 110 (a tuning variety): a grey-blue shirt before a wall of its
+    colour, four side views and a top one. In two side views the shirt's lower half is
+    lost and the head, shoulders and arms are a region of their own above the legs',
+    too far for the near join: the largest region alone is the legs, and the hull's
+    trunk the hips, 0.5-0.7 m off. Stacked over the legs across the band, the regions
+    join and the initial pose's trunk is where it is."""
+    from app.matrix import Cell, render_cell
+    from app.take import Take
+    from mocap.model import Recording
+    from mocap.views import SilhouetteParams
+
+    path = render_cell(Cell(110, "kick", 0.3, 0), tmp_path)  # as the matrix renders it
+    take = Take.open(path)
+    frames = list(take.frames())[:4]
+    truth = np.array([p.positions for p in Recording.load(path / "truth.jsonl").poses][:4])
+    torso = {}
+    for gap in (0.0, SilhouetteParams().stack_gap):
+        engine = Engine(take.rig, take.body, take.backgrounds, EngineParams(processes=1),
+                        silhouette_params=SilhouetteParams(stack_gap=gap))
+        est = np.array([engine.process(f).positions for f in frames])
+        torso[gap] = np.linalg.norm(est - truth, axis=2)[:, J["torso"]]
+        joined = [n for n, r in engine.diagnostics.records.items() if r.own_top is not None]
+        assert bool(joined) == (gap > 0), (gap, joined)
+    stacked = torso[SilhouetteParams().stack_gap]
+    assert torso[0.0][0] > 0.3 and stacked[0] < 0.05, torso  # (0.65 -> 0.02)
+    # (the next frames' trunk slides down the hull again: 0.19-0.27 against 0.47-0.68)
+    assert np.median(stacked) < 0.5 * np.median(torso[0.0]), torso
+
+
 def kick_frames(n):
     """The studio rig, body, plates and ``n`` kick frame sets, camera h2 missing in the
     seventh."""

@@ -359,9 +359,11 @@ class Engine:
             pos[JI["head"]], conf[JI["head"]] = trunk_fit.top, 0.4
             diag.views["head"] = ["hull"]
         seen_by = diag.views.get("head", [])
-        if trunk_fit is not None and prm.head_above > 0 and len(seen_by) < 3:
-            # (fewer than three views, or the hull's top): the hull may have lost its
-            # top (a shirt of the wall's colour)
+        if trunk_fit is not None and prm.head_above > 0 and (
+                len(seen_by) < 3 or any(records[n].own_top is not None for n in side_found)):
+            # (fewer than three views, or the hull's top; or views whose head and
+            # shoulders joined across a band): the hull may have lost its top (a shirt
+            # of the wall's colour)
             r = trunk.head_above_hull(
                 rig, records, side_found, trunk_fit, body, prm.max_stereo_error,
                 (mid_hip[2] + 0.1, 2.6), prm.head_above, prm.head_gap,

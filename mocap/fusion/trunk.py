@@ -180,8 +180,10 @@ def lost_below(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
                point: np.ndarray, drop: float) -> int:
     """How many of the views ``cams`` have their silhouette's top row below where the
     point ``drop`` metres under ``point`` (3,) projects, inside the image: views that
-    lost the person from there up. The top row is the record's box's, or its mask's
-    where the record came without a box (a camera node's, :mod:`app.nodes.wire`)."""
+    lost the person from there up. The top row is where the person's own region began
+    (``own_top``) where regions stacked above it joined it, else the record's box's, or
+    its mask's where the record came without a box (a camera node's,
+    :mod:`app.nodes.wire`)."""
     low = np.asarray(point, dtype=np.float64) - np.array([0.0, 0.0, drop])
     rows = rig.project(low[None], list(cams))[:, 0, 1]
     n = 0
@@ -189,7 +191,9 @@ def lost_below(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[str],
         if not 0 <= y < rig[name].size[1]:  # (NaN: behind the camera)
             continue
         rec = records[name]
-        if rec.box is not None:
+        if rec.own_top is not None:
+            top = rec.own_top
+        elif rec.box is not None:
             top = rec.box[1]
         elif rec.mask is not None and rec.mask.any():
             top = int(np.flatnonzero(rec.mask.any(axis=1))[0])

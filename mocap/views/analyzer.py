@@ -60,6 +60,10 @@ class ViewRecord:
             only: the skin blobs' outlines and long-axis ends (then None).
         box: ``(x0, y0, x1, y1)`` the silhouette's bounding box (x1, y1 exclusive),
             where a person was found.
+        own_top: the image row where the person's own region began before regions
+            stacked above it across a band joined it (the head and shoulders over a
+            shirt the wall's colour lost), or None where none did
+            (:class:`~mocap.views.silhouette.SilhouetteTracker`).
     """
 
     camera: str
@@ -81,6 +85,7 @@ class ViewRecord:
     maxima_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.intp))
     skin_blobs: list | None = None
     box: tuple[int, int, int, int] | None = None
+    own_top: int | None = None
     timings: dict[str, float] = field(default_factory=dict)
 
 
@@ -201,6 +206,7 @@ class ViewAnalyzer:
         rec.found = True
         rec.centroid, rec.start, rec.area = contour.centroid, contour.start, contour.area
         rec.contour, rec.box = contour.points, box
+        rec.own_top = self.silhouettes.own_top
         return self.features(rec, image) if features else rec
 
     def features(self, rec: ViewRecord, image: np.ndarray) -> ViewRecord:
@@ -367,6 +373,7 @@ def record_to_wire(rec: ViewRecord) -> tuple[dict, bytes]:
     head = {"camera": rec.camera, "role": rec.role, "found": rec.found, "area": rec.area,
             "elongation": rec.elongation,
             "hidden": list(rec.hidden), "timings": dict(rec.timings),
+            "own_top": rec.own_top,
             "features": {k: [float(x) for x in v] for k, v in rec.features.items()}}
     parts, blobs, offset = [], [], 0
     if rec.mask is not None:
@@ -395,6 +402,7 @@ def record_from_wire(head: dict, blob: bytes | None) -> ViewRecord:
                      elongation=float("nan" if head.get("elongation") is None
                                       else head["elongation"]),
                      timings=dict(head["timings"]),
+                     own_top=None if head.get("own_top") is None else int(head["own_top"]),
                      features={k: np.asarray(v, dtype=np.float64)
                                for k, v in head["features"].items()})
     data = memoryview(blob or b"")

@@ -63,6 +63,10 @@ class SilhouetteParams:
             two pixels) is clipped: no fine colour test there.
         join_px: regions within this many pixels of the largest one join it, the gap
             between them filled (:func:`largest_component`); 0: the largest alone.
+        stack_gap, stack_min, stack_width: regions above or below what is kept, across
+            a band up to ``stack_gap`` of the two's height, of at least ``stack_min``
+            of its area and ``stack_width`` of its width, join it, the band filled
+            column by column (:func:`largest_component`); ``stack_gap`` 0: none.
 
     ``fine_k`` and ``fine_erode`` were chosen on studio varieties 1-16 (kick, 4 s;
     never on 1000 and up), by the engine's pooled median there, and on the studio's own
@@ -87,6 +91,9 @@ class SilhouetteParams:
     fine_erode: int = 7
     clip: int = 250
     join_px: int = 9
+    stack_gap: float = 0.2
+    stack_min: float = 0.02
+    stack_width: float = 0.6
 
 
 @dataclass(frozen=True)
@@ -305,6 +312,7 @@ def silhouette(
     boxes: ColourBoxes | None = None,
     verdict: Verdict | None = None,
     fine: FineTest | None = None,
+    info: dict | None = None,
 ) -> np.ndarray:
     """The person region: foreground test, clean-up, largest connected component.
 
@@ -321,6 +329,9 @@ def silhouette(
         fine: the camera's :class:`FineTest`, measured: its pixels join the
             single-pixel test's (``params.step`` 1 only; the frame's gain is the
             verdict's, else 1).
+        info: a dict that gets ``own_top``, the image row where the person's own
+            region began before regions stacked above it joined (only where any did:
+            :func:`~mocap.views.regions.largest_component`'s ``stack_gap``).
     Returns:
         (H, W) uint8 mask, 255 inside the person; all zero when no region is large
         enough to be a person.
@@ -349,8 +360,13 @@ def silhouette(
         fg = foreground(image[y0:y1:k, x0:x1:k], sub_bg, params, scratch)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, _kernel(max(1, params.open_px // k)))
     fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, _kernel(max(3, params.close_px // k | 1)))
+    joined: dict = {}
     fg = largest_component(fg, params.min_area * h * w / (fg.size * k * k),
-                           max(0, params.join_px // k))
+                           max(0, params.join_px // k), stack_gap=params.stack_gap,
+                           stack_min=params.stack_min, stack_width=params.stack_width,
+                           info=joined)
+    if info is not None and "own_top" in joined:
+        info["own_top"] = y0 + joined["own_top"] * k
     if k > 1:  # back to full resolution, the boundary interpolated between samples
         fg = cv2.resize(fg, (x1 - x0, y1 - y0), interpolation=cv2.INTER_LINEAR)
         fg = np.where(fg > 127, np.uint8(255), np.uint8(0))
@@ -398,6 +414,7 @@ class SilhouetteTracker:
         self.min_margin = min_margin
         self.roi: tuple[int, int, int, int] | None = None
         self.box: tuple[int, int, int, int] | None = None  # the last region's bounding box
+        self.own_top: int | None = None  # (see silhouette's info)
         self._scratch = Scratch()
         self._boxes = ColourBoxes.of(bg, self.params)
         self.fine = (FineTest.of(bg, self.params)
@@ -411,11 +428,13 @@ class SilhouetteTracker:
         self._frames += 1
         mask = None
         roi = self.roi
+        info: dict = {}
         for _ in range(2):  # the box, then the box moved out where the region touched it
             if roi is None:
                 break
+            info = {}
             mask = silhouette(image, self.bg, self.params, roi, self._scratch, self._boxes,
-                              verdict, self.fine)
+                              verdict, self.fine, info)
             box = bounding_box(mask, roi)
             if box is not None and not _touches(box, roi, image.shape):
                 break
@@ -423,9 +442,11 @@ class SilhouetteTracker:
             roi = None if box is None else _extend(roi, box, 2 * self.margin + 0.3,
                                                    2 * self.min_margin, image.shape)
         if mask is None:
+            info = {}
             mask = silhouette(image, self.bg, self.params, scratch=self._scratch,
-                              boxes=self._boxes, verdict=verdict, fine=self.fine)
+                              boxes=self._boxes, verdict=verdict, fine=self.fine, info=info)
             box = bounding_box(mask)
+        self.own_top = info.get("own_top")
         last, self.box = self.box, box
         if box is not None and last is not None:  # where each edge is going
             ahead = [2 * b - a for b, a in zip(box, last, strict=True)]
