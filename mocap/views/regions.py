@@ -50,8 +50,8 @@ def largest_component(mask: np.ndarray, min_area: float = 0.0, join_px: int = 0,
     if stack_gap > 0:
         kept = cv2.countNonZero(out)
         top = int(np.flatnonzero(cv2.reduce(out, 1, cv2.REDUCE_MAX).ravel())[0])
-        _stack(out, contours, hierarchy, [i for i in outer if areas[i] >= stack_min * kept],
-               stack_gap, stack_width)
+        pieces = [i for i in outer if i != k and areas[i] >= stack_min * kept]
+        _stack(out, contours, hierarchy, pieces, stack_gap, stack_width)
         if info is not None and cv2.countNonZero(out) > kept:
             info["own_top"] = top
     return out
