@@ -61,8 +61,8 @@ class ViewRecord:
         box: ``(x0, y0, x1, y1)`` the silhouette's bounding box (x1, y1 exclusive),
             where a person was found.
         own_top: the image row where the person's own region began before regions
-            stacked above it across a band joined it (the head and shoulders over a
-            shirt the wall's colour lost), or None where none did
+            stacked above or below it across a band joined it (the head and shoulders
+            over a shirt the wall's colour lost), or None where none did
             (:class:`~mocap.views.silhouette.SilhouetteTracker`).
     """
 

@@ -32,7 +32,9 @@ def largest_component(mask: np.ndarray, min_area: float = 0.0, join_px: int = 0,
     band up to ``stack_gap`` times the height of the two, joins too (:func:`_stack`):
     the person cut across by a band wider than ``join_px`` (a shirt of the wall's
     colour between the head and shoulders and trousers that are not; the stripes of
-    a shirt whose other colour is the wall's).
+    a shirt whose other colour is the wall's). ``info``: a dict that then gets
+    ``own_top``, the top row of what was kept before any such region joined (only where
+    one did).
     """
     contours, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     out = np.zeros_like(mask)
@@ -120,7 +122,7 @@ def _stack(out: np.ndarray, contours, hierarchy, pieces: list[int], gap: float,
             kept = out[r0:r1, x : x + bw]
             o, q = own > 0, kept > 0
             if np.any(o & q):
-                joined.append(i)  # (already in: the largest, or joined as near)
+                joined.append(i)  # (already in: joined as near, or under a band)
                 continue
             cols = o.any(axis=0) & q.any(axis=0)
             if not cols.any():
