@@ -484,3 +484,74 @@ def test_an_elbow_one_view_does_not_see_is_found_by_the_others():
         vetoed, _, _ = legs.limb_joint(legs.ELBOWS[0], body, pos, None, facing, "bones", sils)
         assert np.linalg.norm(vetoed - elbow) > 0.2  # (beside the IK's bend)
         assert np.linalg.norm(ik - elbow) > 0.2
+
+
+def test_ankle_points_lie_a_shin_from_the_knee_and_a_foot_from_the_toe_behind_them():
+    from mocap.fusion.limbs import ankle_points
+
+    facing = np.array([0.0, 1.0, 0.0])
+    knees = np.array([[0.1, 0.02, 0.5], [0.1, 0.3, 0.55], [0.1, 0.0, 0.9]])
+    toe = np.array([0.1, 0.2, 0.02])
+    got = ankle_points(knees, toe, 0.42, 0.2, facing)
+    reach = np.linalg.norm(toe - knees, axis=1) <= 0.62
+    d_knee = np.linalg.norm(got - knees, axis=1)
+    np.testing.assert_allclose(d_knee, 0.42, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(got[reach] - toe, axis=1), 0.2, atol=1e-9)
+    # behind the knee-toe line, away from the facing: the ankle of a flat foot is
+    # behind its toes
+    for k, a in zip(knees[reach], got[reach], strict=True):
+        u = (toe - k) / np.linalg.norm(toe - k)
+        off = (a - k) - ((a - k) @ u) * u
+        assert off @ facing < 0
+    # a toe out of the two lengths' reach: the ankle on the line, a shin from the knee
+    far = ~reach
+    assert far.any()
+    u = (toe - knees[far]) / np.linalg.norm(toe - knees[far], axis=1, keepdims=True)
+    np.testing.assert_allclose(got[far], knees[far] + 0.42 * u, atol=1e-9)
+
+
+def test_plateau_middle_centres_on_the_run_about_the_best_round_the_circle():
+    from mocap.fusion.limbs import plateau_middle
+
+    score = np.array([1.0, 1.0, 0.5, 0.2, 0.2, 0.4, 0.95, 1.0])
+    # the run 6, 7, 0, 1 (across the wrap) within 0.1 of index 7's score: its middle
+    assert plateau_middle(score, 7, 0.1) in (7, 0)
+    assert plateau_middle(score, 1, 0.1) in (7, 0)
+    two = np.array([0.2, 0.9, 0.9, 0.2, 0.1, 0.1, 0.1, 0.1])
+    assert plateau_middle(two, 2, 0.0) == 1  # a run of two: its first
+    assert plateau_middle(np.array([0.1, 0.9, 0.1, 0.1]), 1, 0.05) == 1  # a run of one
+    assert plateau_middle(np.ones(8), 5, 0.1) == 5  # the whole circle: as it is
+
+
+def test_a_standing_knee_is_found_on_its_shin_not_on_the_line_to_the_toe():
+    """A thick standing leg, its shoe's toe tip 18 cm in front of the ankle: the
+    straight line from a knee candidate to the toe tip leaves the shin's silhouette,
+    and the IK knee (bent forward over the hip-toe line) is on the wrong side of the
+    circle, 13 cm off; the old way's scores and preferences put the knee 5.7 cm off.
+    The line through the ankle, the best run's middle and no IK preference find it."""
+    from mocap.engine import EngineParams
+    from mocap.fusion import legs
+    from mocap.fusion.limbs import SilhouetteSet
+    from mocap.model import Body
+    from mocap.model.pose import J
+
+    rig, body = _pair_rig(), Body.default()
+    hip = np.array([0.1, 0.0, 0.92])
+    knee = np.array([0.1, 0.03, 0.50])  # 3 cm in front of the hip
+    knee = hip + body.thigh * (knee - hip) / np.linalg.norm(knee - hip)
+    down = np.array([0.0, -0.05, -1.0])
+    ankle = knee + body.lower_leg * down / np.linalg.norm(down)
+    toe = ankle + np.array([0.0, 0.18, -0.06])
+    sils = SilhouetteSet(rig, rig.names, _leg_silhouettes(
+        rig, [(hip, knee), (knee, ankle), (ankle, toe)], width_m=0.16))
+    pos = np.full((14, 3), np.nan)
+    pos[J["r_hip"]], pos[J["r_foot"]] = hip, toe
+    k, facing, prm = legs.KNEES[1], np.array([0.0, 1.0, 0.0]), EngineParams()
+    turns = (prm.ankle_turns, prm.ankle_cost)
+    new, _, ik = legs.limb_joint(k, body, pos, None, facing, "bones", sils, turns,
+                                 shin=prm.knee_shin, plateau=prm.knee_plateau,
+                                 anchor_weight=prm.knee_anchor)
+    old, _, _ = legs.limb_joint(k, body, pos, None, facing, "bones", sils, turns)
+    assert np.linalg.norm(ik - knee) > 0.1
+    assert np.linalg.norm(new - knee) < 0.025
+    assert np.linalg.norm(old - knee) > 0.05

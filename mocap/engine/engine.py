@@ -393,12 +393,14 @@ class Engine:
         self.feet_lost = tuple(r is None for r in feet)
         # the legs are finished (knees on their circles, toe tips) while the hands are
         # found: in the analysis process when there is one. The knees are searched
-        # from the contour's foot points (their circle was measured with them); the
-        # foot landmark is the toe tip.
+        # from the toe tips (EngineParams.knees_from_toes; else from the contour's
+        # foot points); the foot landmark is the toe tip.
         feet_idx = [JI["l_foot"], JI["r_foot"]]
         job = {
             "found": found, "pos": pos.copy(), "previous": prev, "facing": self.facing,
             "method": prm.limb_method, "ankle": (prm.ankle_turns, prm.ankle_cost),
+            "shin": prm.knee_shin, "knees_from_toes": prm.knees_from_toes,
+            "knee_plateau": prm.knee_plateau, "knee_anchor": prm.knee_anchor,
             "views": (diag.views.get("l_foot", []), diag.views.get("r_foot", [])),
             "side": side_found,
             "floor": side_found + ([self.top.name] if top_rec is not None else []),
@@ -446,7 +448,9 @@ class Engine:
         t0 = time.perf_counter()
         joints = {k: legs.limb_joint(k, body, pos, prev, self.facing, prm.limb_method, sils,
                                      view_floor=prm.elbow_view_floor,
-                                     views_below=prm.elbow_views_below)
+                                     views_below=prm.elbow_views_below,
+                                     plateau=prm.elbow_plateau,
+                                     anchor_weight=prm.elbow_anchor)
                   for k in legs.ELBOWS}
         if legs_out is None:
             legs_out = worker.collect_legs()

@@ -31,6 +31,23 @@ class EngineParams:
             of its bone samples; nearer turns in proportion); 0.05 and 0.2 measured worse
             than 0.1 (knees 64/59 and 65/60 against 61/59 mm on varieties 1-16, with the
             other circles searched every 7.5 degrees).
+        knees_from_toes, knee_shin, knee_plateau, knee_anchor: the knee's circles are
+            drawn to the finished toe tips (``knees_from_toes``; before: the views'
+            foot points, 4-7 cm behind and 2-4 cm below the tip), a candidate's far bone
+            line runs down the shin to the ankle and on to the foot's middle
+            (``knee_shin``, :func:`mocap.fusion.limbs.ankle_points`; the straight line
+            to the toe tip passes in front of the shin), the best candidate is moved to
+            the middle of the run about it that scores within ``knee_plateau`` of it
+            (:func:`mocap.fusion.limbs.plateau_middle`; None: not moved), and a
+            candidate loses ``knee_anchor`` per half turn from the analytic-IK knee (0:
+            the IK knee, bent forward over the hip-toe line, is in front of the shin of
+            a standing leg, the wrong side of the circle). On the tuning varieties
+            (4 s) the knees' medians over the takes 59/60 -> 57/52 mm (35-118, kick and
+            walk), 68/56 -> 57/52 (7-16, kick), 69/66 -> 58/69 (1-6, kick and
+            dance_a); offline, on eight tuning takes, each part alone gave less.
+        elbow_plateau, elbow_anchor: the same for the elbows (None and 0.2: the
+            elbows as before). Measured and not kept: 0.1 and 0.0 took the elbows'
+            medians over varieties 7-16's kicks 65/68 -> 75/85 mm.
         elbow_view_floor, elbow_views_below: where no elbow candidate's bone lines
             reach ``elbow_views_below`` of their samples inside every silhouette at
             once, they are scored by the geometric mean over the views of each view's
@@ -191,6 +208,12 @@ class EngineParams:
     limb_method: str = "bones"
     ankle_turns: tuple = (-50.0, -30.0, -15.0, 15.0, 35.0)
     ankle_cost: float = 0.1
+    knee_shin: bool = True
+    knees_from_toes: bool = True
+    knee_plateau: float | None = 0.1
+    knee_anchor: float = 0.0
+    elbow_plateau: float | None = None
+    elbow_anchor: float = 0.2
     elbow_view_floor: float | None = 0.2
     elbow_views_below: float = 0.85
     hand_rule_width: float = 1.0

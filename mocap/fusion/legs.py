@@ -247,6 +247,13 @@ HEEL_SHARE = 0.25
 above the back quarter of the foot)."""
 
 
+def ankle_to_toe(body: Body) -> float:
+    """Metres from the ankle joint centre to the toe tip: the toe tip a fixed distance
+    in front of the ankle (the heel's :data:`HEEL_SHARE` of ``foot`` behind it) and
+    ``ankle_height`` below it."""
+    return float(np.hypot((1.0 - HEEL_SHARE) * body.foot, body.ankle_height))
+
+
 def knee_toe_lengths(body: Body, turns: Sequence[float], cost: float
                      ) -> list[tuple[float, float]]:
     """(knee to toe tip, cost) for each of the ankle's ``turns`` (degrees from its rest,
@@ -259,7 +266,7 @@ def knee_toe_lengths(body: Body, turns: Sequence[float], cost: float
     if not turns:
         return []
     ll = body.lower_leg
-    a = float(np.hypot((1.0 - HEEL_SHARE) * body.foot, body.ankle_height))
+    a = ankle_to_toe(body)
     cos0 = np.clip((body.shank**2 - ll * ll - a * a) / (2 * ll * a), -1.0, 1.0)
     phi0 = np.degrees(np.arccos(cos0))  # between the shank's line and ankle -> toe
     far = max(abs(t) for t in turns)
@@ -275,7 +282,8 @@ def limb_joint(
     k: int, body: Body, pos: np.ndarray,
     previous: np.ndarray | None, facing: np.ndarray, method: str,
     sils: limbs.SilhouetteSet, ankle: tuple[Sequence[float], float] = ((), 0.0),
-    view_floor: float | None = None, views_below: float = 1.0,
+    view_floor: float | None = None, views_below: float = 1.0, shin: bool = False,
+    plateau: float | None = None, anchor_weight: float = 0.2,
 ) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Elbow or knee ``k`` (a row of LIMB_CHAINS) from its root and tip in ``pos``
     ((14, 3) metres, world frame): (joint (3,),
@@ -291,19 +299,25 @@ def limb_joint(
     circle = limbs.limb_circle(r, h, getattr(body, f1), getattr(body, f2))
     ik = limbs.ik_joint(circle, ik_pole(joint, facing))
     p_prev = previous[JI[joint]] if previous is not None else None
-    if p_prev is None or not np.all(np.isfinite(p_prev)):
+    fresh = p_prev is None or not np.all(np.isfinite(p_prev))
+    if fresh:
         p_prev = ik  # the paper: the first frame starts from analytic IK
     if method == "ik":
         return ik, 0.5, ik
     if method == "paper":
         j, ok = limbs.search_arc_paper(circle, p_prev, sils, fallback=ik)
         return j, 0.8 if ok else 0.3, ik
-    others = ()
+    others, bend = (), None
     if k in KNEES:  # the toe tip turns about the ankle: more circles
         others = [(limbs.limb_circle(r, h, body.thigh, length), cost)
                   for length, cost in knee_toe_lengths(body, *ankle)]
+        if shin:  # the bone line through the ankle, not straight to the toe tip
+            bend = (body.lower_leg, ankle_to_toe(body), np.asarray(facing, dtype=np.float64))
+    if fresh and anchor_weight == 0.0:
+        p_prev = None  # no IK preference at all: the silhouettes alone
     j, score = limbs.search_bone_lines(circle, r, h, p_prev, sils, anchor=ik, others=others,
-                                       view_floor=view_floor, views_below=views_below)
+                                       anchor_weight=anchor_weight, view_floor=view_floor,
+                                       views_below=views_below, ankle=bend, plateau=plateau)
     return j, 0.3 + 0.6 * score, ik
 
 
@@ -316,10 +330,17 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
     if sils is None:
         sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
     pos = job["pos"]
-    knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils,
-                           job["ankle"])
-             for k in KNEES}
     hips = 0.5 * (pos[JI["l_hip"]] + pos[JI["r_hip"]])
     feet = toe_tips(rig, masks, pos[[JI[f] for f in FEET]], job["facing"], job["views"],
                     job["side"], job["floor"], job["search_px"], job["max_move"], hips)
+    # the knees' circles from the toe tips (the feet before them are the views' foot
+    # features, centimetres behind and below the tip)
+    if job.get("knees_from_toes", False):
+        pos = pos.copy()
+        pos[[JI[f] for f in FEET]] = feet
+    knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils,
+                           job["ankle"], shin=job.get("shin", False),
+                           plateau=job.get("knee_plateau"),
+                           anchor_weight=job.get("knee_anchor", 0.2))
+             for k in KNEES}
     return {"feet": feet, "knees": knees}

@@ -196,6 +196,24 @@ def search_arc_paper(
     return circle.points(np.array([mid]))[0], True
 
 
+def ankle_points(joints: np.ndarray, tip: np.ndarray, lower: float, foot: float,
+                 facing: np.ndarray) -> np.ndarray:
+    """(K, 3) ankles for knees ``joints`` (K, 3) and a toe tip ``tip`` (3,), metres: the
+    point ``lower`` from the knee and ``foot`` from the tip, on the side of the knee-tip
+    line away from ``facing`` (3,) (a foot points forward, its ankle behind its toes);
+    on that line, ``lower`` from the knee, where the two lengths cannot meet."""
+    u = tip - joints
+    d = np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
+    u = u / d
+    x = np.clip((d * d + lower * lower - foot * foot) / (2 * d), 0.0, lower)
+    rho = np.sqrt(np.maximum(lower * lower - x * x, 0.0))
+    f = np.asarray(facing, dtype=np.float64)
+    back = -(f - (u @ f)[:, None] * u)
+    n = np.linalg.norm(back, axis=1, keepdims=True)
+    back = np.where(n > 1e-6, back / np.maximum(n, 1e-9), 0.0)
+    return joints + x * u + rho * back
+
+
 def search_bone_lines(
     circle: LimbCircle,
     root: np.ndarray,
@@ -211,6 +229,8 @@ def search_bone_lines(
     others_step: float = np.radians(15.0),
     view_floor: float | None = None,
     views_below: float = 1.0,
+    ankle: tuple[float, float, np.ndarray] | None = None,
+    plateau: float | None = None,
 ) -> tuple[np.ndarray, float]:
     """The paper's future work: score each candidate over the whole circle by how much
     of its two bone lines (root-joint, joint-tip) lies inside the silhouettes, with a
@@ -229,6 +249,18 @@ def search_bone_lines(
     the wall behind it) costs a candidate a factor instead of its score. (Always so, it
     puts an elbow held across the chest inside the chest, where every view holds it.)
 
+    ``ankle``: ``(lower, foot, facing)``, a far segment that bends (a leg's: knee to
+    toe tip): its bone line runs from the joint to an ankle ``lower`` metres from the
+    joint and ``foot`` from the tip, behind the joint-tip line (away from ``facing``),
+    then on to the tip (:func:`ankle_points`). The straight line from a knee to the toe
+    tip passes centimetres in front of the shin, outside its silhouette.
+
+    ``plateau``: the best candidate (its score less the preferences) is moved to the
+    middle of the run of candidates round the circle about it that score within
+    ``plateau`` of it (a thick limb's silhouettes hold its bone lines over a wide arc,
+    and the preferences alone would take the arc's end nearest the previous or the IK
+    joint); None: the best candidate as it is.
+
     Returns:
         joint (3,) float64 metres world and its score in [0, 1].
     """
@@ -243,7 +275,14 @@ def search_bone_lines(
     for c, _, angles in circles:
         joints = c.points(angles) if c.radius >= 1e-4 else c.center[None].copy()
         upper = root + s[None, :, None] * (joints[:, None, :] - root)
-        lower = joints[:, None, :] + s[None, :, None] * (tip - joints[:, None, :])
+        if ankle is None:
+            lower = joints[:, None, :] + s[None, :, None] * (tip - joints[:, None, :])
+        else:  # joint to ankle, then the foot's middle
+            at = ankle_points(joints, tip, *ankle)
+            shank = (np.arange(samples - 1) + 0.5) / (samples - 1)
+            lower = np.concatenate([
+                joints[:, None, :] + shank[None, :, None] * (at - joints)[:, None, :],
+                (0.5 * (at + tip))[:, None, :]], axis=1)
         joints_of.append(joints)
         pts.append(np.concatenate([joints[:, None, :], upper, lower], axis=1))
     pts = np.concatenate(pts)
@@ -276,5 +315,23 @@ def search_bone_lines(
             top = np.flatnonzero(total >= total.max() - 1e-9)
             # midpoint of the best plateau (circular): take the median angle of the best
             j = top[len(top) // 2]
+            if plateau is not None:
+                j = plateau_middle(score, j, plateau)
             best_total, best = total.max(), (joints[j], float(score[j]))
     return best
+
+
+def plateau_middle(score: np.ndarray, j: int, tol: float) -> int:
+    """The index in the middle of the circular run of ``score`` (K,) about index ``j``
+    whose scores are within ``tol`` of ``score[j]``; ``j`` itself where every score is
+    (the whole circle: nothing to centre on)."""
+    n = len(score)
+    good = score >= score[j] - tol
+    if good.all():
+        return j
+    lo = hi = j
+    while good[(lo - 1) % n]:
+        lo -= 1
+    while good[(hi + 1) % n]:
+        hi += 1
+    return ((lo + hi) // 2) % n
