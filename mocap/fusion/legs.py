@@ -290,8 +290,11 @@ def limb_joint(
     confidence factor in [0, 1], IK joint (3,)), metres, world frame; None when the
     root or tip is unknown. ``ankle``: ``(turns, cost)`` of
     :func:`knee_toe_lengths`, the knees' other circles (``EngineParams.ankle_turns``,
-    ``ankle_cost``); none by default. ``view_floor``, ``views_below``: as for
-    :func:`mocap.fusion.limbs.search_bone_lines`."""
+    ``ankle_cost``); none by default. ``view_floor``, ``views_below``, ``plateau``,
+    ``anchor_weight``: as for :func:`mocap.fusion.limbs.search_bone_lines` (with no
+    previous joint and no IK pull, no pull towards the IK joint as the previous one
+    either). ``shin``: a knee's far bone line runs through the ankle (that function's
+    ``ankle``)."""
     joint, root, tip, f1, f2 = LIMB_CHAINS[k]
     r, h = pos[JI[root]], pos[JI[tip]]
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(h))):
