@@ -338,12 +338,11 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
                     job["side"], job["floor"], job["search_px"], job["max_move"], hips)
     # the knees' circles from the toe tips (the feet before them are the views' foot
     # features, centimetres behind and below the tip)
-    if job.get("knees_from_toes", False):
+    if job["knees_from_toes"]:
         pos = pos.copy()
         pos[[JI[f] for f in FEET]] = feet
     knees = {k: limb_joint(k, body, pos, job["previous"], job["facing"], job["method"], sils,
-                           job["ankle"], shin=job.get("shin", False),
-                           plateau=job.get("knee_plateau"),
-                           anchor_weight=job.get("knee_anchor", 0.2))
+                           job["ankle"], shin=job["shin"], plateau=job["knee_plateau"],
+                           anchor_weight=job["knee_anchor"])
              for k in KNEES}
     return {"feet": feet, "knees": knees}
