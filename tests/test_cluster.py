@@ -302,9 +302,14 @@ def test_records_and_floor_blocks_cross_the_wire_unchanged(take):
         assert back.own_top == rec.own_top
         assert len(payload) + len(blob) < 40_000  # a VGA view's record on the wire
         json.loads(payload, parse_constant=lambda c: pytest.fail(f"{c} in a payload"))
-    blocks = (np.random.default_rng(0).random((120, 160)) > 0.5).astype(np.uint8) * 255
+    from mocap.views.floor import DARKER
+
+    draw = np.random.default_rng(0).random((120, 160))
+    blocks = np.where(draw > 0.6, 255, np.where(draw > 0.3, DARKER, 0)).astype(np.uint8)
     head, back = wire.decode_floor(*wire.encode_floor("h0", 2, 1.0, blocks))
     assert np.array_equal(back, blocks) and head["camera"] == "h0"
+    with pytest.raises(wire.WireError, match="attachment of"):
+        wire.decode_floor(wire.encode_floor("h0", 2, 1.0, blocks)[0], b"\x00" * 10)
     with pytest.raises(wire.WireError, match="wire version 2"):
         wire.loads(b'{"wire": 2}', "record")
     with pytest.raises(wire.WireError, match="not a JSON object"):

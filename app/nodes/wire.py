@@ -36,6 +36,7 @@ import numpy as np
 from mocap.model import Pose, Rig
 from mocap.model.pose import JOINTS
 from mocap.views.analyzer import ViewRecord, record_from_wire, record_to_wire
+from mocap.views.floor import DARKER
 
 WIRE = 1
 PREFIX = "kickcap"
@@ -151,11 +152,13 @@ def decode_record(payload: bytes, attachment: bytes | None) -> tuple[dict, ViewR
 
 def encode_floor(camera: str, frame: int, stamp: float, blocks: np.ndarray
                  ) -> tuple[bytes, bytes]:
-    """A view's differing blocks (uint8 0/255) as (payload, attachment), packed 8 to a
-    byte."""
+    """A view's differing blocks (uint8: 0, 255, or :data:`~mocap.views.floor.DARKER`
+    where darkened alone) as (payload, attachment): two bit planes, packed 8 to a byte
+    (differs; darkened alone)."""
     head = {"camera": camera, "frame": int(frame), "stamp": float(stamp),
             "shape": list(blocks.shape)}
-    return dumps(head), np.packbits(blocks > 0).tobytes()
+    return dumps(head), np.packbits(blocks > 0).tobytes() + np.packbits(
+        blocks == DARKER).tobytes()
 
 
 def decode_floor(payload: bytes, attachment: bytes | None) -> tuple[dict, np.ndarray]:
@@ -163,8 +166,14 @@ def decode_floor(payload: bytes, attachment: bytes | None) -> tuple[dict, np.nda
     try:
         str(head["camera"]), int(head["frame"]), float(head["stamp"])
         h, w = (int(v) for v in head["shape"])
-        bits = np.unpackbits(np.frombuffer(attachment or b"", np.uint8), count=h * w)
-        return head, (bits.reshape(h, w) * np.uint8(255))
+        raw = np.frombuffer(attachment or b"", np.uint8)
+        plane = -(-h * w // 8)
+        if len(raw) != 2 * plane:
+            raise ValueError(f"attachment of {len(raw)} bytes, expected {2 * plane} for "
+                             f"{h}x{w} blocks")
+        differs = np.unpackbits(raw[:plane], count=h * w).reshape(h, w)
+        darker = np.unpackbits(raw[plane:], count=h * w).reshape(h, w)
+        return head, np.where(darker > 0, np.uint8(DARKER), differs * np.uint8(255))
     except (KeyError, TypeError, ValueError) as err:
         raise WireError(f"floor from camera {head.get('camera')!r}: {err}") from None
 

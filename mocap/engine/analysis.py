@@ -71,9 +71,11 @@ class ViewAnalysis:
     def __init__(self, rig: Rig, body: Body, backgrounds: dict[str, np.ndarray],
                  processes: int = 1, threads: int = 1,
                  silhouette_params: SilhouetteParams | None = None,
-                 floor_test: bool = False) -> None:
+                 floor_test: bool = False, shadow_views: int = 0) -> None:
         self.rig, self.body = rig, body
-        self.floor = FloorTest(rig, backgrounds) if floor_test else None
+        self.floor = (FloorTest(rig, backgrounds, shadow_views=shadow_views) if floor_test
+                      else None)
+        self._shadow_views = shadow_views
         tops = rig.by_role("top")
         # the analysis process's cameras are analysed there only
         self._theirs = (child_share(rig.by_role("side"), tops[0] if tops else None)
@@ -173,7 +175,7 @@ class ViewAnalysis:
             self.worker.close()
             self.worker = None
         self.segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params,
-                                       self.floor is not None)
+                                       self.floor is not None, self._shadow_views)
         for cam in self.rig:
             if cam.name not in self.analyzers:
                 self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)

@@ -89,7 +89,8 @@ class Engine:
         self.top = tops[0] if tops else None
         self.views = ViewAnalysis(rig, body, backgrounds, self.params.processes,
                                   self.params.threads, silhouette_params,
-                                  self.params.floor_test)
+                                  self.params.floor_test,
+                                  2 if self.params.shadow_verdicts else 0)
         prm = self.params
         self.miss_shares = ((prm.hull_miss_share, prm.hull_retry_share)
                             if prm.hull_retry_share > prm.hull_miss_share

@@ -115,6 +115,14 @@ class EngineParams:
             is a shadow on the floor or the person (:mod:`mocap.views.floor`), and set
             the colour threshold from each image's noise; False: each view alone,
             the fixed thresholds of :class:`~mocap.views.silhouette.SilhouetteParams`.
+        shadow_verdicts: with ``floor_test``, also call a floor block darker than any
+            shadow the single-image test allows a shadow where two other views see its
+            floor point darkened alone, away from where the person stands
+            (:mod:`mocap.views.floor`, ``SHADOW``). Off: measured in the twenty-sixth
+            session, it took long shadows of a dim room's hard light off the tuning
+            varieties (sixteen such takes' mean pooled median 117.8 -> 54.1 mm) but
+            held out lost the feet of dark trousers on dark floors in dim rooms (the
+            mean over the 96 takes 77.9 -> 79.2 mm, 1014 walk's left foot 166 -> 632).
         flat_below: trunk flatness under which the hull's shoulder line does not
             update the facing (fully trusted from ``flat_below + 0.3``).
         head_radius: metres from the hull trunk's axis end (a trunk and a head above
@@ -231,6 +239,7 @@ class EngineParams:
     hull_miss_share: float = 0.15
     hull_retry_share: float = 0.3
     floor_test: bool = True
+    shadow_verdicts: bool = False
     trunk_from_head: float = 0.2
     trunk_slack: float = 0.0
     flat_below: float = 1.1

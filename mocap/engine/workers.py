@@ -105,13 +105,14 @@ def _child(conn, rig_dict, body_dict, cameras, plates, params, in_name, out_name
 
 
 def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
-                   floor_test) -> None:
+                   floor_test, shadow_views=0) -> None:
     cv2.setNumThreads(1)  # as in _child
     rig = Rig.from_dict(rig_dict)
     shm_in, shm_out, images, masks = _attach(in_name, out_name, layout)
     analyzers = [ViewAnalyzer(c.name, c.role, Background.from_plate(plate), params)
                  for c, plate in zip(rig, plates, strict=True)]
-    floor = FloorTest(rig, dict(zip(rig.names, plates, strict=True))) if floor_test else None
+    floor = (FloorTest(rig, dict(zip(rig.names, plates, strict=True)), shadow_views=shadow_views)
+             if floor_test else None)
     conn.send("ready")
     try:
         while True:
@@ -190,12 +191,13 @@ class SegmentWorker(_ChildWork):
     """
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
-                 params: SilhouetteParams | None = None, floor_test: bool = False) -> None:
+                 params: SilhouetteParams | None = None, floor_test: bool = False,
+                 shadow_views: int = 0) -> None:
         self.names = rig.names
         self._open(rig, rig.names)
         self._conn, self._proc = _spawn(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
-            self._in.name, self._out.name, self.layout, floor_test))
+            self._in.name, self._out.name, self.layout, floor_test, shadow_views))
         self._pending = 0  # frame sets handed over, their records not yet collected
 
     def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:

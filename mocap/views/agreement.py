@@ -58,13 +58,21 @@ def weak_blocks(alpha: np.ndarray, chroma2: np.ndarray, gain: float, chroma_k: f
     return cv2.medianBlur(weak.astype(np.uint8) * 255, 3)
 
 
+FLOOR_CELL = 0.05
+"""Cell of :meth:`HullVotes.footprint`'s floor raster, metres."""
+
+LEGS = (0.3, 0.7)
+"""Heights (metres) of the lattice whose hull points say where the person stands
+(:meth:`HullVotes.footprint`): the shins and thighs, above the floor's shadows and
+below the hands."""
+
 LOST = 0.1
 """A view is filled only where the pieces it lost add at least this share to its own
 silhouette: where it lost little (an arm's edge, a shadow's rim beside the person),
 its own silhouette stands."""
 
 
-def _undilated(blocks: np.ndarray) -> np.ndarray:
+def undilated(blocks: np.ndarray) -> np.ndarray:
     """The blocks :meth:`mocap.views.floor.FloorTest.marks` dilated (by a shadow's
     soft edge), shrunk back: the hull is carved by what differs itself."""
     return cv2.erode(blocks, np.ones((5, 5), np.uint8))
@@ -118,6 +126,13 @@ class HullVotes:
         gx, gy, gz = np.meshgrid(centre[0] + axis, centre[1] + axis, zs, indexing="ij")
         points = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
         self.share, self.min_votes = share, min_votes
+        # the floor under the lattice, in cells of FLOOR_CELL (for :meth:`footprint`)
+        self._origin = centre - reach - 1.0
+        self._floor_n = int(np.ceil((2 * reach + 2.0) / FLOOR_CELL)) + 1
+        legs = (points[:, 2] >= LEGS[0] - 1e-9) & (points[:, 2] <= LEGS[1] + 1e-9)
+        self._legs = np.flatnonzero(legs)
+        self._legs_cell = self.floor_cells(points[legs, :2])
+        self._memo: tuple | None = None  # (counts, radius, footprint)
         self.index: dict[str, np.ndarray] = {}  # camera -> (N,) flat block index, -1: unseen
         self.shape: dict[str, tuple[int, int]] = {}
         for cam in rig:
@@ -131,45 +146,89 @@ class HullVotes:
             self.index[cam.name] = np.where(ok, row * bw + col, -1).astype(np.int32)
             self.shape[cam.name] = (bh, bw)
         self.kernel: dict[str, np.ndarray] = {}  # a lattice cell's size in the view's blocks
+        self._steep = {cam.name for cam in rig if cam.forward[2] < -STEEP}
         for cam in rig:
-            if cam.name not in names or cam.forward[2] < -STEEP:
+            if cam.name not in names:
                 continue
             fx = float(cam.K[0, 0])
             dist = float(np.linalg.norm(cam.center - np.array([*centre, 1.0])))
             self.kernel[cam.name] = _ellipse(max(3, int(np.ceil(fx * cell / dist / STEP) + 1) | 1))
 
+    def floor_cells(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) int: the cell of :meth:`footprint`'s floor raster that each floor point
+        ``xy`` (N, 2) metres falls in, -1 outside it (or NaN)."""
+        ij = np.floor((np.asarray(xy, np.float64) - self._origin) / FLOOR_CELL)
+        n = self._floor_n
+        ok = np.all(np.isfinite(ij), axis=1)
+        ij = np.where(ok[:, None], ij, -1).astype(np.int64)
+        ok &= np.all((ij >= 0) & (ij < n), axis=1)
+        return np.where(ok, ij[:, 1] * n + ij[:, 0], -1)
+
+    def footprint(self, differs: Mapping[str, np.ndarray], radius: tuple[float, float]
+                  ) -> np.ndarray:
+        """(cells,) bool over the floor raster (:meth:`floor_cells`): where the person
+        stands, seen from above: within ``radius[0]`` metres of a lattice point between
+        :data:`LEGS` heights that the views' hull (as :meth:`others_hull` counts, over
+        every view in ``differs``) of the blocks that differ in colour or brightness
+        (255) holds, or within ``radius[1]`` of one that the hull of all the differing
+        blocks holds. (A shadow darkens the floor alone, and raises a ghost of a hull of
+        such blocks over itself: far from it only a hull of colour counts; dark trousers
+        darken alone too, and a hull of colour misses them: near them the other counts.)
+        The last answer is kept (the same ``differs``)."""
+        memo = self._memo
+        if memo is not None and memo[0] is differs and memo[1] == radius:
+            return memo[2]
+        n = self._floor_n
+        out = np.zeros(n * n, bool)
+        for level, r in zip((255, 1), radius, strict=True):
+            votes, seen = self.counts(differs, level=level, points=self._legs)
+            need = np.maximum(self.min_votes, seen - np.floor(self.share * seen + 1e-9))
+            held = (votes >= need) & (seen >= self.min_votes) & (self._legs_cell >= 0)
+            raster = np.zeros(n * n, np.uint8)
+            raster[self._legs_cell[held]] = 255
+            k = 2 * int(np.ceil(r / FLOOR_CELL)) + 1
+            out |= cv2.dilate(raster.reshape(n, n), _ellipse(k)).reshape(-1) > 0
+        self._memo = (differs, radius, out)
+        return out
+
     def fills(self, name: str) -> bool:
         """Whether camera ``name`` gets the others' hull (:meth:`others_hull`): one of
         ``names``, and not steep."""
-        return name in self.kernel
+        return name in self.kernel and name not in self._steep
 
-    def counts(self, differs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    def counts(self, differs: Mapping[str, np.ndarray], level: int = 1,
+               points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """((N,) views that see each lattice point differ, (N,) views that see it), over
-        the cameras in ``differs`` (camera -> its blocks, 255 = differs)."""
-        votes = np.zeros(len(next(iter(self.index.values()))), np.int16)
+        the cameras in ``differs`` (camera -> its blocks, 255 = differs); ``level``: the
+        least block value that differs; ``points``: only these lattice points."""
+        n = len(next(iter(self.index.values()))) if points is None else len(points)
+        votes = np.zeros(n, np.int16)
         seen = np.zeros_like(votes)
         for name, blocks in differs.items():
             idx = self.index.get(name)
             if idx is None:
                 continue
+            if points is not None:
+                idx = idx[points]
             ok = idx >= 0
             seen += ok
-            votes += ok & (np.take(_undilated(blocks).reshape(-1), np.maximum(idx, 0)) > 0)
+            votes += ok & (np.take(undilated(blocks).reshape(-1), np.maximum(idx, 0)) >= level)
         return votes, seen
 
     def others_hull(self, name: str, differs: Mapping[str, np.ndarray],
-                    counts: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray | None:
+                    counts: tuple[np.ndarray, np.ndarray] | None = None,
+                    steep: bool = False) -> np.ndarray | None:
         """(h, w) bool on ``name``'s block grid: the blocks in front of the other views'
         hull (each point drawn as large as a lattice cell is there); None for a steep
-        camera (:data:`STEEP`). ``counts``: this frame set's :meth:`counts`, when
-        already taken."""
-        if not self.fills(name):
+        camera (:data:`STEEP`) unless ``steep`` (where it only rules out shadows).
+        ``counts``: this frame set's :meth:`counts`, when already taken."""
+        if name not in self.kernel or (name in self._steep and not steep):
             return None
         votes, seen = counts if counts is not None else self.counts(differs)
         idx = self.index[name]
         mine = idx >= 0
         if name in differs:
-            own = mine & (np.take(_undilated(differs[name]).reshape(-1),
+            own = mine & (np.take(undilated(differs[name]).reshape(-1),
                                   np.maximum(idx, 0)) > 0)
             votes, seen = votes - own, seen - mine
         need = np.maximum(self.min_votes, seen - np.floor(self.share * seen + 1e-9))

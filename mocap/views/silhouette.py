@@ -28,7 +28,7 @@ import numpy as np
 from mocap.errors import InputError
 from mocap.views import agreement
 from mocap.views.fine import FineTest
-from mocap.views.floor import HULL, PERSON, STEP, Verdict
+from mocap.views.floor import HULL, PERSON, SHADOW, STEP, Verdict
 from mocap.views.regions import largest_component
 
 
@@ -270,8 +270,10 @@ def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict:
     blocks it left out are foreground (:func:`mocap.views.agreement.filled`); in the
     blocks the other views call the person's (``PERSON``), a pixel darker than its
     background beyond ``params.margin`` (after the frame's gain) is foreground too,
-    whatever its colour. The single-image test decides every other pixel, and only the
-    ``PERSON`` blocks' pixels get the extra floating-point test.
+    whatever its colour; in the blocks they call a shadow (``SHADOW``), a pixel is
+    foreground only by its colour or by brightening, never by darkening alone. The
+    single-image test decides every other pixel, and only the ``PERSON`` and
+    ``SHADOW`` blocks' pixels get the extra floating-point test.
 
     Args:
         verdict: this view's :class:`~mocap.views.floor.Verdict` for this frame.
@@ -285,21 +287,39 @@ def judged(image: np.ndarray, bg: Background, params: SilhouetteParams, verdict:
     fg = agreement.filled(fg, verdict.blocks == HULL, (x0, y0, x1, y1))
     h, w = fg.shape
     by0, bx0 = y0 // STEP, x0 // STEP
-    blocks = verdict.blocks[by0 : -(-y1 // STEP), bx0 : -(-x1 // STEP)] == PERSON
-    if not blocks.any():
-        return fg
-    ask = np.repeat(np.repeat(blocks.view(np.uint8), STEP, 0), STEP, 1)
-    ask = ask[y0 - by0 * STEP : y0 - by0 * STEP + h, x0 - bx0 * STEP : x0 - bx0 * STEP + w]
-    found = cv2.findNonZero(cv2.bitwise_and(ask, cv2.bitwise_not(fg)))
-    if found is None:
-        return fg
-    xy = found.reshape(-1, 2)
-    at = (xy[:, 1] + y0) * image.shape[1] + (xy[:, 0] + x0)  # in the whole image
-    pixels = np.take(image.reshape(-1, 3), at, axis=0).astype(np.float32) + 1.0
-    back = np.take(bg.image.reshape(-1, 3), at, axis=0)
-    alpha = (pixels * back).sum(axis=1) * np.take(bg.inv_norm2.reshape(-1), at)
-    darker = alpha < verdict.gain * (1.0 - max(params.margin, 3.0 * verdict.spread))
-    fg.reshape(-1)[xy[darker, 1] * w + xy[darker, 0]] = 255
+    sub = verdict.blocks[by0 : -(-y1 // STEP), bx0 : -(-x1 // STEP)]
+
+    def pixels_of(blocks: np.ndarray, mask: np.ndarray):
+        """The roi's pixels in ``blocks`` (bool, block grid) where ``mask`` is set:
+        (x, y) in the roi, their flat index in the image, the pixels (float32, +1),
+        their background colour and brightness ratio; None where there are none."""
+        ask = np.repeat(np.repeat(blocks.view(np.uint8), STEP, 0), STEP, 1)
+        ask = ask[y0 - by0 * STEP : y0 - by0 * STEP + h, x0 - bx0 * STEP : x0 - bx0 * STEP + w]
+        found = cv2.findNonZero(cv2.bitwise_and(ask, mask))
+        if found is None:
+            return None
+        xy = found.reshape(-1, 2)
+        at = (xy[:, 1] + y0) * image.shape[1] + (xy[:, 0] + x0)  # in the whole image
+        px = np.take(image.reshape(-1, 3), at, axis=0).astype(np.float32) + 1.0
+        back = np.take(bg.image.reshape(-1, 3), at, axis=0)
+        alpha = (px * back).sum(axis=1) * np.take(bg.inv_norm2.reshape(-1), at)
+        return xy, px, back, alpha
+
+    person = sub == PERSON
+    if person.any():
+        got = pixels_of(person, cv2.bitwise_not(fg))
+        if got is not None:
+            xy, _, _, alpha = got
+            darker = alpha < verdict.gain * (1.0 - max(params.margin, 3.0 * verdict.spread))
+            fg.reshape(-1)[xy[darker, 1] * w + xy[darker, 0]] = 255
+    shadow = sub == SHADOW
+    if shadow.any():
+        got = pixels_of(shadow, fg)
+        if got is not None:
+            xy, px, back, alpha = got
+            chroma2 = np.square(px - alpha[:, None] * back).sum(axis=1)
+            dark_only = (chroma2 <= params.chroma**2) & (alpha <= params.bright)
+            fg.reshape(-1)[xy[dark_only, 1] * w + xy[dark_only, 0]] = 0
     return fg
 
 
