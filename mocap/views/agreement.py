@@ -78,6 +78,19 @@ def undilated(blocks: np.ndarray) -> np.ndarray:
     return cv2.erode(blocks, np.ones((5, 5), np.uint8))
 
 
+def block_index(cam, points: np.ndarray) -> np.ndarray:
+    """(N,) int32: the flat index, row-major on the camera's grid of STEP x STEP blocks,
+    of the block each of ``points`` (N, 3) metres falls in; -1 outside the image (or
+    NaN)."""
+    w, h = cam.size
+    px = cam.project(points)
+    ok = np.all(np.isfinite(px), axis=1)
+    ok &= (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
+    col = np.where(ok, px[:, 0] // STEP, 0).astype(np.int64)
+    row = np.where(ok, px[:, 1] // STEP, 0).astype(np.int64)
+    return np.where(ok, row * -(-w // STEP) + col, -1).astype(np.int32)
+
+
 def looked_at(cams) -> np.ndarray:
     """(2,) the floor point nearest (least squares) to the cameras' optical axes seen
     from above: where a rig's cameras look; their centre where the axes are parallel."""
@@ -132,18 +145,13 @@ class HullVotes:
         legs = (points[:, 2] >= LEGS[0] - 1e-9) & (points[:, 2] <= LEGS[1] + 1e-9)
         self._legs = np.flatnonzero(legs)
         self._legs_cell = self.floor_cells(points[legs, :2])
-        self._memo: tuple | None = None  # (counts, radius, footprint)
+        self._memo: tuple | None = None  # (differs, radius, footprint)
         self.index: dict[str, np.ndarray] = {}  # camera -> (N,) flat block index, -1: unseen
         self.shape: dict[str, tuple[int, int]] = {}
         for cam in rig:
             w, h = cam.size
             bw, bh = -(-w // STEP), -(-h // STEP)
-            px = cam.project(points)
-            ok = np.all(np.isfinite(px), axis=1)
-            ok &= (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
-            col = np.where(ok, px[:, 0] // STEP, 0).astype(np.int64)
-            row = np.where(ok, px[:, 1] // STEP, 0).astype(np.int64)
-            self.index[cam.name] = np.where(ok, row * bw + col, -1).astype(np.int32)
+            self.index[cam.name] = block_index(cam, points)
             self.shape[cam.name] = (bh, bw)
         self.kernel: dict[str, np.ndarray] = {}  # a lattice cell's size in the view's blocks
         self._steep = {cam.name for cam in rig if cam.forward[2] < -STEEP}

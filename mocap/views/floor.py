@@ -210,13 +210,7 @@ class FloorTest:
                            (z - cam.center[2]) / np.where(down, d[:, 2], -1.0), np.nan)
             points = cam.center[None] + lam[:, None] * d
             for j, other in enumerate(others):
-                w, h = other.size
-                px = other.project(points)
-                ok = np.all(np.isfinite(px), axis=1)
-                ok &= (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
-                col = np.where(ok, px[:, 0] // STEP, 0).astype(np.int64)
-                row = np.where(ok, px[:, 1] // STEP, 0).astype(np.int64)
-                out[k, j] = np.where(ok, row * -(-w // STEP) + col, -1)
+                out[k, j] = agreement.block_index(other, points)
         return [o.name for o in others], out
 
     def _occupied(self, name: str, cand: np.ndarray, differs: Mapping[str, np.ndarray]
@@ -226,7 +220,7 @@ class FloorTest:
         differ (all but a share, as :class:`~mocap.views.agreement.HullVotes` counts;
         two at least)."""
         names, idx = self._rays[name]
-        share, least = (self.votes.share, 2)
+        share, least = self.votes.share, 2
         votes = np.zeros((len(RAY_HEIGHTS), len(cand)), np.int16)
         seen = np.zeros_like(votes)
         for j, other in enumerate(names):
