@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap.engine import Engine, EngineParams
-from mocap.fusion.identity import IdentityCheck, labels_contradicted, sides_held
+from mocap.fusion.identity import IdentityCheck, Sightings, labels_contradicted, sides_held
 from mocap.model import JOINTS, Body, Rig
 
 LEFT = np.array([0.0, 1.0, 0.0])  # facing +X: the body's left is +Y
@@ -90,3 +90,57 @@ def test_feet_swapped_in_a_dance_are_swapped_back_though_no_run_of_frames_holds(
     assert not any(counted.check("hands", p, HIPS, LEFT, 1.1, 0.05) for p in steps * 2)
     one_missing = np.array([[0.0, -0.3, 0.05], [np.nan] * 3])
     assert sides_held(one_missing, HIPS, LEFT, 0.2) == 0
+
+
+def test_a_lost_landmark_is_sought_where_its_last_step_carries_it():
+    seen = Sightings(2)
+    assert seen.coast(0, 0.6) is None  # never seen
+    swing = np.array([[0.0, 0.00, 0.05], [0.2, 0.0, 0.05]])
+    seen.update(swing)
+    seen.update(swing + [[0.0, 0.15, 0.0], [0.0, 0.0, 0.0]])  # foot 0 swings 0.15 m a frame
+    lost = np.array([[np.nan] * 3, [0.2, 0.0, 0.05]])
+    np.testing.assert_allclose(seen.coast(0, 0.6), [0.0, 0.30, 0.05])  # one frame on
+    seen.update(lost)
+    np.testing.assert_allclose(seen.coast(0, 0.6), [0.0, 0.45, 0.05])  # two frames on
+    np.testing.assert_allclose(seen.coast(0, 0.2), [0.0, 0.35, 0.05])  # no further than reach
+    np.testing.assert_allclose(seen.coast(1, 0.6), [0.2, 0.0, 0.05])  # standing: where it is
+    # found again after the gap: its step is the mean over the frames it was away
+    seen.update(np.array([[0.0, 0.39, 0.05], [0.2, 0.0, 0.05]]))
+    np.testing.assert_allclose(seen.step[0], [0.0, 0.12, 0.0])
+    assert seen.unseen.tolist() == [0, 0]
+
+
+def test_the_engine_seeks_a_lost_foot_ahead_only_when_told(monkeypatch):
+    """A foot lost last frame is sought at its coasted point with ``coast_feet``, and
+    with no prior (stale) without it; the engine's own ``find_feet`` call is watched."""
+    from app.studio import Studio
+    from mocap.engine import engine as engine_mod
+
+    rig, body = Rig.load("configs/studio.yaml"), Body.default()
+    asked = []
+    real = engine_mod.legs.find_feet
+
+    def watched(*args):
+        asked.append((args[8], args[9]))  # priors, stale
+        return real(*args)
+
+    monkeypatch.setattr(engine_mod.legs, "find_feet", watched)
+    for coast in (False, True):
+        with Studio(rig, body, program="kick", seed=3) as st, Engine(
+                rig, body, st.backgrounds(), EngineParams(coast_feet=coast)) as eng:
+            for _ in range(3):
+                eng.process(st.next_frames())
+            r = J["r_foot"]
+            assert eng.seen.unseen[r] == 0 and np.all(np.isfinite(eng.seen.position[r]))
+            eng.seen.step[r] = [0.1, 0.0, 0.0]  # as if it swung 0.1 m a frame ...
+            eng.seen.unseen[r] = 1  # ... and was lost last frame
+            eng.feet_lost = (False, True)
+            ahead = eng.seen.position[r] + [0.2, 0.0, 0.0]
+            asked.clear()
+            eng.process(st.next_frames())
+            priors, stale = asked[0]
+            if coast:
+                assert stale == (False, False)
+                np.testing.assert_allclose(priors[1], ahead)
+            else:
+                assert stale == (False, True)

@@ -109,12 +109,14 @@ class Engine:
         self.unseen = 0  # frames in a row with nobody in two side views
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
+        self.seen = identity.Sightings(len(JOINTS))  # each landmark's last sighting and step
         self.diagnostics = Diagnostics()
 
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
         self.previous = None
         self.velocity = np.zeros((len(JOINTS), 3))
+        self.seen = identity.Sightings(len(JOINTS))
         self.missed = 0
         self.identity.reset()
         self.views.reset()
@@ -254,6 +256,15 @@ class Engine:
             identity.swap_labels(pos, conf, diag.views, names, idx, [JI[n] for n in also])
             diag.swapped.append(pair)
 
+    def _coasted(self, names, priors, lost) -> tuple[tuple, tuple]:
+        """``priors`` with each of ``names`` lost last frame (``lost``) sought where
+        its last step carries it (:meth:`mocap.fusion.identity.Sightings.coast`), and
+        which of them still have no prior (never seen)."""
+        coast = [self.seen.coast(JI[n], self.params.coast_reach) if gone else None
+                 for n, gone in zip(names, lost, strict=True)]
+        return (tuple(p if c is None else c for p, c in zip(priors, coast, strict=True)),
+                tuple(gone and c is None for gone, c in zip(lost, coast, strict=True)))
+
     @property
     def facing_assumed(self) -> bool:
         """Whether the facing is still the arc's guess
@@ -388,8 +399,11 @@ class Engine:
         # feet from the pooled foot candidates, ordered left/right across the facing;
         # a foot just found again has a stale prior
         shoulders = pos[[JI["l_shoulder"], JI["r_shoulder"]]]
+        feet_priors, stale = priors_of(FEET), self.feet_lost
+        if prm.coast_feet:
+            feet_priors, stale = self._coasted(FEET, feet_priors, stale)
         feet = legs.find_feet(rig, body, records, side_found, pos[[JI["l_hip"], JI["r_hip"]]],
-                              shoulders, mid_hip, facing, priors_of(FEET), self.feet_lost, prm)
+                              shoulders, mid_hip, facing, feet_priors, stale, prm)
         feet = [put(f, r, c) for f, (r, c) in zip(FEET, feet, strict=True)]
         self.feet_lost = tuple(r is None for r in feet)
         # the legs are finished (knees on their circles, toe tips) while the hands are
@@ -421,9 +435,13 @@ class Engine:
         hand_views = side_found + ([self.top.name] if top_rec is not None else [])
         facing_px, limit = hands_mod.rule_line(self.top, top_rec, body, mid_hip, facing,
                                                prm.hand_rule_width)
+        hand_priors = priors_of(HANDS)
+        if prm.coast_hands:
+            hand_priors, _ = self._coasted(HANDS, hand_priors,
+                                           [self.seen.unseen[JI[h]] > 0 for h in HANDS])
         found_hands = hands_mod.find_hands(
             rig, body, {n: records[n] for n in hand_views}, self.top, top_rec, side_found,
-            sils, shoulders, pos[feet_idx], priors_of(HANDS), facing, choice.side,
+            sils, shoulders, pos[feet_idx], hand_priors, facing, choice.side,
             (facing_px, limit), prm)
         hands = [put(hand, r, consensus.pair_confidence(r))
                  for hand, r in zip(HANDS, found_hands, strict=True)]
@@ -470,6 +488,7 @@ class Engine:
             diag.lost = True
             self.reset()
         else:
+            self.seen.update(pos)
             merged = pos.copy()
             if prev is not None:
                 bad = ~np.all(np.isfinite(merged), axis=1)

@@ -198,6 +198,14 @@ class EngineParams:
             in a view; left/right across the facing a little; continuity more than for
             the hands: a foot 0.5 m from its prior loses a view's worth, where crossed
             legs lend one foot's view to the other).
+        coast_feet, coast_hands, coast_reach: a foot (a hand) not found last frame
+            is sought where its last step carries it, at most ``coast_reach`` m from
+            where it was last seen (:class:`mocap.fusion.identity.Sightings`), instead
+            of with no prior, the other foot's continuity deciding (a hand: where it
+            was last seen): a foot kicked or swung past the other and lost there for a
+            frame or two is sought ahead, where it went. Off by default: held out it
+            put the medians nearer and left more takes' feet p95 over 150 mm (a
+            punch's step starting from rest: docs/design.md, section 6).
         toe_search_px, toe_max_move: each foot point is moved to the toe tip (the
             landmark; the contour's farthest point lies lower and further back:
             measured 30-40 mm): the shoe's front-most silhouette pixel within
@@ -264,6 +272,9 @@ class EngineParams:
     identity_margin_feet: float = 0.05
     identity_wide_feet: float | None = 0.2
     identity_wide_frames: int = 3
+    coast_feet: bool = False
+    coast_hands: bool = False
+    coast_reach: float = 0.3
     feet_pairing: dict = field(default_factory=lambda: {
         "label_bonus": 0.0, "side_bonus": 0.2, "side_scale": 0.1, "prior_weight": 1.0})
 

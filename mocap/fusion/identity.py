@@ -114,3 +114,41 @@ def swap_labels(pos: np.ndarray, conf: np.ndarray, views: dict, names: Sequence[
             views.pop(n, None)
         else:
             views[n] = v
+
+
+class Sightings:
+    """Each landmark's last sighting and the step it was making then, for the prior of
+    one that comes back: a swinging foot lost as it passes the other (the two merge in
+    the views) is sought where its step carries it, not where it was last seen, so
+    that the foot standing still keeps its own label.
+
+    Args:
+        joints: how many landmarks.
+    """
+
+    def __init__(self, joints: int) -> None:
+        self.position = np.full((joints, 3), np.nan)  # the last sighting, metres
+        self.step = np.zeros((joints, 3))  # metres per frame at that sighting
+        self.unseen = np.zeros(joints, dtype=int)  # frames since it
+
+    def update(self, positions: np.ndarray) -> None:
+        """After a frame: (J, 3) its landmarks, NaN where not found."""
+        found = np.all(np.isfinite(positions), axis=1)
+        known = found & np.all(np.isfinite(self.position), axis=1)
+        self.step[known] = ((positions[known] - self.position[known])
+                            / (self.unseen[known, None] + 1))
+        self.step[found & ~known] = 0.0
+        self.position[found] = positions[found]
+        self.unseen[found] = 0
+        self.unseen[~found] += 1
+
+    def coast(self, j: int, reach: float) -> np.ndarray | None:
+        """(3,) where landmark ``j`` would be this frame at its last step, at most
+        ``reach`` metres from its last sighting; None when it was never seen."""
+        if not np.all(np.isfinite(self.position[j])):
+            return None
+        move = self.step[j] * (self.unseen[j] + 1)
+        n = float(np.linalg.norm(move))
+        if n > reach:
+            move = move * (reach / n)
+        return self.position[j] + move
