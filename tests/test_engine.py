@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from mocap.engine import Engine, EngineParams
+from mocap.errors import InputError
 from mocap.fusion import selection
 from mocap.metrics import facing_from_shoulders, landmark_errors
 from mocap.model import JOINTS, Body, J, Rig
@@ -105,6 +106,28 @@ def test_limb_methods_are_selectable_and_ik_is_the_baseline():
     est, truth, diags = run_studio("kick", 12, EngineParams(limb_method="ik"))
     # the IK baseline is what the diagnostics carry as 'ik' too
     np.testing.assert_allclose(est[-1, J["l_elbow"]], diags[-1].ik[0])
+
+
+def test_no_toe_tip_is_placed_below_the_floor():
+    """``toe_floor`` holds the finished toe tips at or above the floor: on the studio's
+    walk a toe tip triangulated below it without the hold (the case exists) is at the
+    floor with it; the frames before that one are the same either way."""
+    free, free_truth, _ = run_studio("walk", 30, EngineParams(toe_floor=None))
+    held, _, _ = run_studio("walk", 30)
+    assert EngineParams().toe_floor == 0.0
+    with pytest.raises(InputError, match="toe_floor"):
+        EngineParams(toe_floor=float("nan"))
+    feet = [J["l_foot"], J["r_foot"]]
+    below = np.argwhere(free[:, feet, 2] < 0.0)
+    assert len(below), "the walk's toe tips all stayed above the floor: no case to hold"
+    assert np.nanmin(held[:, feet, 2]) >= 0.0
+    first, foot = below[0]
+    np.testing.assert_array_equal(held[:first], free[:first])
+    assert held[first, feet[foot], 2] == 0.0
+    np.testing.assert_array_equal(held[first, feet[foot], :2], free[first, feet[foot], :2])
+    # (and nearer the truth's toe tip for it)
+    truth_z = free_truth[first, feet[foot], 2]
+    assert abs(held[first, feet[foot], 2] - truth_z) < abs(free[first, feet[foot], 2] - truth_z)
 
 
 def test_trunk_from_the_hull_beats_the_papers_trunk():

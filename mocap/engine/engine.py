@@ -420,6 +420,7 @@ class Engine:
             "side": side_found,
             "floor": side_found + ([self.top.name] if top_rec is not None else []),
             "search_px": prm.toe_search_px, "max_move": prm.toe_max_move,
+            "toe_floor": prm.toe_floor,
         }
         t_legs = time.perf_counter()
         sils = limbs.SilhouetteSet(rig, found, [records[n].mask for n in found])

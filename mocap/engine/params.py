@@ -4,6 +4,7 @@ creation; the defaults are the ones ``kickcap eval`` measured best.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from mocap.errors import InputError
@@ -211,6 +212,11 @@ class EngineParams:
             measured 30-40 mm): the shoe's front-most silhouette pixel within
             ``toe_search_px``, moving at most ``toe_max_move`` m, and on the floor the
             front end of the shoe in the hull (:func:`mocap.fusion.legs.toe_tips`).
+        toe_floor: metres above the floor (the rig's z = 0) that no toe tip goes below
+            (a shoe stands on the floor, never in it); None: not held, as before the
+            twenty-eighth session, when 30 % of the toe-tip estimates of the tuning
+            takes lay below the floor (docs/design.md, section 6). The knees are
+            searched from the tips as found (:func:`mocap.fusion.legs.finish_legs`).
         skin_shoulder_gap: a skin-colour hand candidate nearer than this (m) to either
             shoulder is the elbow end of a forearm, not a hand.
 
@@ -256,6 +262,7 @@ class EngineParams:
     skin_shoulder_gap: float = 0.38
     toe_search_px: float = 10.0
     toe_max_move: float = 0.08
+    toe_floor: float | None = 0.0
     head_radius: float = 0.3
     head_above: float = 0.7
     head_gap: float = 0.15
@@ -292,6 +299,11 @@ class EngineParams:
         if not (isinstance(below, int | float) and 0.0 < below <= 1.0):
             raise InputError(f"EngineParams: field 'elbow_views_below': expected a share "
                              f"in (0, 1], got {below!r}")
+        toe = self.toe_floor
+        if toe is not None and not (isinstance(toe, int | float) and not isinstance(toe, bool)
+                                    and math.isfinite(toe)):
+            raise InputError(f"EngineParams: field 'toe_floor': expected None or metres "
+                             f"above the floor, got {toe!r}")
         if self.processes not in (1, 2):
             raise InputError(f"EngineParams: field 'processes': expected 1 or 2, "
                              f"got {self.processes!r}")

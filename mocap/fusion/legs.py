@@ -328,7 +328,14 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
                 sils: limbs.SilhouetteSet | None = None) -> dict:
     """Toe tips and knees for one frame: ``job`` holds the arguments (see
     :meth:`mocap.engine.engine.Engine._fuse`), ``sils`` the frame's silhouettes when the caller
-    has them; returns ``{"feet": (2, 3), "knees": {k: ...}}``."""
+    has them; returns ``{"feet": (2, 3), "knees": {k: ...}}``.
+
+    The knees are searched from the toe tips as the silhouettes give them; the toe tips
+    returned are then held ``job["toe_floor"]`` metres above the floor or higher (None:
+    not held). A toe tip triangulated below the floor is the measurement's error, but
+    the knee's circle about it is the silhouettes' (on six tuning sets the mean of the
+    takes' pooled medians was lower on every set with the knees searched from the tips
+    as found than from the held ones: docs/design.md, section 6)."""
     names = job["found"]
     if sils is None:
         sils = limbs.SilhouetteSet(rig, names, [masks[n] for n in names])
@@ -345,4 +352,6 @@ def finish_legs(rig: Rig, body: Body, masks: Mapping[str, np.ndarray], job: dict
                            job["ankle"], shin=job["shin"], plateau=job["knee_plateau"],
                            anchor_weight=job["knee_anchor"])
              for k in KNEES}
+    if job.get("toe_floor") is not None:  # (NaN rows stay NaN; the knees are found)
+        feet[:, 2] = np.maximum(feet[:, 2], job["toe_floor"])
     return {"feet": feet, "knees": knees}
