@@ -109,21 +109,22 @@ def test_limb_methods_are_selectable_and_ik_is_the_baseline():
 
 
 def test_no_toe_tip_is_placed_below_the_floor():
-    """``toe_floor`` holds the finished toe tips at or above the floor: on the studio's
-    walk a toe tip triangulated below it without the hold (the case exists) is at the
-    floor with it; the frames before that one are the same either way."""
-    free, free_truth, _ = run_studio("walk", 30, EngineParams(toe_floor=None))
-    held, _, _ = run_studio("walk", 30)
-    assert EngineParams().toe_floor == 0.0
+    """``toe_floor`` holds the finished toe tips at or above it: on the studio's walk a
+    toe tip triangulated below it without the hold (the case exists) is at it with the
+    hold; the frames before that one are the same either way."""
+    floor = EngineParams().toe_floor
+    assert floor is not None and 0.0 <= floor <= 0.02
     with pytest.raises(InputError, match="toe_floor"):
         EngineParams(toe_floor=float("nan"))
+    free, free_truth, _ = run_studio("walk", 30, EngineParams(toe_floor=None))
+    held, _, _ = run_studio("walk", 30)
     feet = [J["l_foot"], J["r_foot"]]
-    below = np.argwhere(free[:, feet, 2] < 0.0)
+    below = np.argwhere(free[:, feet, 2] < floor)
     assert len(below), "the walk's toe tips all stayed above the floor: no case to hold"
-    assert np.nanmin(held[:, feet, 2]) >= 0.0
+    assert np.nanmin(held[:, feet, 2]) >= floor
     first, foot = below[0]
     np.testing.assert_array_equal(held[:first], free[:first])
-    assert held[first, feet[foot], 2] == 0.0
+    assert held[first, feet[foot], 2] == floor
     np.testing.assert_array_equal(held[first, feet[foot], :2], free[first, feet[foot], :2])
     # (and nearer the truth's toe tip for it)
     truth_z = free_truth[first, feet[foot], 2]
