@@ -1,6 +1,8 @@
 """The whole engine on short studio sequences: images in, poses out, scored against the
 studio's truth (which the engine never sees)."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -318,3 +320,30 @@ def test_a_frame_of_the_wrong_kind_is_refused_naming_its_camera():
         with pytest.raises(ValueError, match=r"camera 'h2'.*uint8"):
             engine.process(frames)
     assert np.isnan(engine.process(plates).positions).all()  # the engine still works
+
+
+def test_a_script_without_a_main_guard_gets_an_error_not_a_hang(tmp_path):
+    """An engine with an analysis process started from a script's top level: Python's
+    spawned child imports the script again and fails as it starts. The script ends
+    with an error that says what to do (it used to wait for ever), and leaks no
+    shared memory."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import numpy as np\n"
+        "from mocap.engine import Engine, EngineParams\n"
+        "from mocap.model import Body, Rig\n"
+        "rig = Rig.load('configs/studio.yaml')\n"
+        "bgs = {c.name: np.zeros((c.size[1], c.size[0], 3), np.uint8) for c in rig}\n"
+        "Engine(rig, Body.default(), bgs, EngineParams(processes=2)).process(bgs)\n")
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run([sys.executable, str(script)], cwd=root, capture_output=True,
+                         text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(root)})
+    assert run.returncode != 0
+    last = run.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError: the engine's analysis process exited")
+    assert 'if __name__ == "__main__":' in last
+    assert "leaked shared_memory" not in run.stderr

@@ -23,6 +23,7 @@ from __future__ import annotations
 import multiprocessing as mp
 from collections.abc import Mapping, Sequence
 from multiprocessing import shared_memory
+from multiprocessing.connection import wait
 
 import cv2
 import numpy as np
@@ -157,14 +158,25 @@ class _ChildWork:
         self._masks = _carve(self._out.buf, self.layout[1])
         self._proc = None
 
-    def close(self) -> None:
-        if self._proc is None:
-            return
-        self._proc = _stop(self._conn, self._proc)
+    def _start(self, target, args) -> None:
+        """The child (:func:`_spawn`); where it does not start, the blocks are freed."""
+        try:
+            self._conn, self._proc = _spawn(target, args)
+        except BaseException:
+            self._free()
+            raise
+
+    def _free(self) -> None:
         del self._images, self._masks
         for shm in (self._in, self._out):
             shm.close()
             shm.unlink()
+
+    def close(self) -> None:
+        if self._proc is None:
+            return
+        self._proc = _stop(self._conn, self._proc)
+        self._free()
 
     def __enter__(self):
         return self
@@ -195,7 +207,7 @@ class SegmentWorker(_ChildWork):
                  shadow_views: int = 0) -> None:
         self.names = rig.names
         self._open(rig, rig.names)
-        self._conn, self._proc = _spawn(_segment_child, (
+        self._start(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
             self._in.name, self._out.name, self.layout, floor_test, shadow_views))
         self._pending = 0  # frame sets handed over, their records not yet collected
@@ -217,7 +229,7 @@ class SegmentWorker(_ChildWork):
         if not self._pending:
             raise RuntimeError("SegmentWorker: no frame set was submitted to collect")
         self._pending -= 1
-        out = self._conn.recv()
+        out = _receive(self._conn, self._proc)
         for name, rec in out.items():
             if rec.mask is True:
                 rec.mask = self._masks[self.names.index(name)].copy()
@@ -227,7 +239,7 @@ class SegmentWorker(_ChildWork):
         """Drop every unread answer (a sequence abandoned half way)."""
         while self._pending:
             self._pending -= 1
-            self._conn.recv()
+            _receive(self._conn, self._proc)
 
     def close(self) -> None:
         if self._proc is not None and self._proc.is_alive():
@@ -237,15 +249,52 @@ class SegmentWorker(_ChildWork):
 
 
 def _spawn(target, args):
-    """Start ``target(conn, *args)`` in a spawned daemon child; wait for its "ready"."""
+    """Start ``target(conn, *args)`` in a spawned daemon child; wait for its "ready".
+
+    The arguments (the background plates: megabytes) go through the pipe once the
+    child runs, not with the process: Python writes a process's arguments into a pipe
+    the child reads at its start, and a child that fails before reading them leaves
+    that write, and this process, blocked for ever."""
     ctx = mp.get_context("spawn")
     conn, child = ctx.Pipe()
-    proc = ctx.Process(target=target, daemon=True, args=(child, *args))
+    proc = ctx.Process(target=_child_main, daemon=True, args=(child,))
     proc.start()
     child.close()
-    if conn.recv() != "ready":
+    try:
+        conn.send((target, args))
+    except OSError:  # (the child is gone: its end of the pipe closed)
+        pass
+    if _receive(conn, proc) != "ready":
         raise RuntimeError("the analysis process did not start")
     return conn, proc
+
+
+def _child_main(conn) -> None:
+    """The spawned child: its target and arguments from the pipe, then the target."""
+    target, args = conn.recv()
+    target(conn, *args)
+
+
+def _receive(conn, proc):
+    """The child's next message; a RuntimeError that says why, not an EOFError or a
+    wait for ever, where the child has exited instead (a script that starts the engine
+    with ``processes=2`` from its top level, without ``if __name__ == "__main__":``,
+    makes every child fail as it starts: Python's spawned children import the script
+    again)."""
+    while True:
+        if conn in wait([conn, proc.sentinel]):
+            try:
+                return conn.recv()
+            except EOFError:
+                break
+        elif not conn.poll():  # (only the sentinel: the child has exited)
+            break
+    proc.join(timeout=5)
+    raise RuntimeError(
+        f"the engine's analysis process exited (exit code {proc.exitcode}) without an "
+        f"answer; a script that runs the engine with processes=2 must start it under "
+        f"`if __name__ == \"__main__\":` (Python's spawned processes import the script "
+        f"again), or use processes=1")
 
 
 def _stop(conn, proc) -> None:
@@ -278,7 +327,7 @@ class ViewWorker(_ChildWork):
         self.cameras = [(rig[n].name, rig[n].role) for n in names]
         self._index = {c.name: i for i, c in enumerate(rig)}
         self._open(rig, [n for n, _ in self.cameras])
-        self._conn, self._proc = _spawn(_child, (
+        self._start(_child, (
             rig.to_dict(), body.to_dict(), self.cameras,
             [np.asarray(plates[n]) for n, _ in self.cameras],
             params, self._in.name, self._out.name, self.layout))
@@ -313,7 +362,7 @@ class ViewWorker(_ChildWork):
         the hull slices asked for: ``(cameras, (len(zs), n, n) bool)`` or None."""
         if self._pending is None:
             raise RuntimeError("ViewWorker.collect: nothing was submitted")
-        out, part = self._conn.recv()
+        out, part = _receive(self._conn, self._proc)
         for name, _ in self.cameras:
             if name in out:
                 out[name].mask = self._masks[self._index[name]].copy()
@@ -334,7 +383,7 @@ class ViewWorker(_ChildWork):
         if not self._legs_pending:
             raise RuntimeError("ViewWorker.collect_legs: nothing was submitted")
         self._legs_pending = False
-        return self._conn.recv()
+        return _receive(self._conn, self._proc)
 
     def reset(self) -> None:
         """Forget the tracked feature positions (the engine re-initialises)."""
