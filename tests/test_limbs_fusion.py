@@ -91,6 +91,22 @@ def test_extreme_pixel_is_the_front_of_a_shoe():
     assert extreme_pixel(m, np.array([10.0, 10.0]), np.array([1.0, 0.0]), 5) is None
 
 
+def test_extreme_pixel_is_the_middle_of_the_front_edge_not_its_corner():
+    """A square-fronted shoe seen along a direction tilted a little off its line: the
+    single farthest pixel is the front's lower corner; the front edge's middle is
+    returned."""
+    from mocap.fusion.legs import extreme_pixel
+
+    m = np.zeros((100, 160), np.uint8)
+    m[40:61, 50:111] = 255  # front edge: x = 110, y 40-60
+    tilt = np.array([1.0, 0.02]) / np.hypot(1.0, 0.02)
+    got = extreme_pixel(m, np.array([100.0, 50.0]), tilt, radius=30)
+    assert got[0] == pytest.approx(110, abs=1.5)
+    assert got[1] == pytest.approx(50, abs=1)  # the farthest pixel alone: y = 60
+    corner = extreme_pixel(m, np.array([100.0, 50.0]), tilt, radius=30, edge=0.0)
+    assert tuple(corner) == (110, 60)
+
+
 def _pair_rig():
     return Rig.load("configs/studio.yaml")
 

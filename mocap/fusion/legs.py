@@ -30,10 +30,17 @@ ELBOWS = (0, 1)
 
 
 def extreme_pixel(mask: np.ndarray, near: np.ndarray, direction: np.ndarray,
-                  radius: float) -> np.ndarray | None:
-    """The silhouette pixel within ``radius`` px of ``near`` (2,) farthest along the
-    2D ``direction`` (2,) (a toe tip: the shoe's front-most point, where the contour's
-    farthest point from the centroid lies lower and further back), or None."""
+                  radius: float, edge: float = 1.5) -> np.ndarray | None:
+    """The front edge of the silhouette within ``radius`` px of ``near`` (2,) along the
+    2D unit ``direction`` (2,) (a toe tip: the shoe's front, where the contour's
+    farthest point from the centroid lies lower and further back): the mean (2,) of
+    the pixels within ``edge`` px of the farthest along it, or None.
+
+    The mean, not the single farthest pixel: where the direction tilts a little off
+    the shoe's line in the image, the farthest pixel is a corner of the shoe's front
+    (the sole's, most often), not the middle of its front edge (on tuning variety 15's
+    kick, the farthest pixel lay 3-6 px below the true toe tip in every side view;
+    docs/design.md, section 6)."""
     h, w = mask.shape
     x0, y0 = int(max(0, near[0] - radius)), int(max(0, near[1] - radius))
     x1, y1 = int(min(w, near[0] + radius + 1)), int(min(h, near[1] + radius + 1))
@@ -48,7 +55,7 @@ def extreme_pixel(mask: np.ndarray, near: np.ndarray, direction: np.ndarray,
     if not inside.any():
         return None
     along = np.where(inside, d @ direction, -np.inf)
-    return pts[int(np.argmax(along))]
+    return pts[along >= along.max() - edge].mean(axis=0)
 
 
 def toe_tip(rig: Rig, masks: dict[str, np.ndarray], point: np.ndarray, forward: np.ndarray,
