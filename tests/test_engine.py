@@ -347,3 +347,9 @@ def test_a_script_without_a_main_guard_gets_an_error_not_a_hang(tmp_path):
     assert last.startswith("RuntimeError: the engine's analysis process exited")
     assert 'if __name__ == "__main__":' in last
     assert "leaked shared_memory" not in run.stderr
+
+
+@pytest.mark.parametrize("bad", [-0.5, float("nan"), True, "1.4"])
+def test_a_bad_trunk_elongation_is_refused_by_name(bad):
+    with pytest.raises(InputError, match="trunk_elongation"):
+        EngineParams(trunk_elongation=bad)

@@ -359,3 +359,37 @@ def test_views_that_lost_the_person_from_a_height_up_are_counted(rig):
     assert lost_below(rig, records, sides, head, 0.25) == 2
     assert lost_below(rig, bare, sides, head, 0.25) == 2
     assert lost_below(rig, records, sides, head, 0.8) == 0  # 0.9 m: inside them all
+
+
+def test_a_trunk_without_a_long_axis_keeps_the_last_frames(rig):
+    """A trunk with the arms held out is as wide as it is tall in the hull: its longest
+    axis is level. Given the last frame's axis and a floor on the elongation, the trunk
+    keeps that axis (and its widest direction square to it); an elongated trunk's own
+    axis is kept."""
+    centre = np.array([0.1, -0.2, 1.15])
+    wide = ellipsoid_points(centre, np.eye(3), [0.32, 0.12, 0.27])
+    masks = silhouettes(rig, [wide])
+    alone = hull.find_trunk(rig, rig.names, masks, centre, radius=0.35)
+    assert alone is not None and not alone.carried
+    assert abs(alone.up[2]) < 0.5  # the longest axis lies level
+    assert alone.elongation < 1.3
+    upright = np.array([0.0, 0.0, 1.0])
+    got = hull.find_trunk(rig, rig.names, masks, centre, radius=0.35,
+                          prior_up=upright, min_elongation=1.3)
+    assert got.carried and np.array_equal(got.up, upright)
+    assert abs(got.across[0]) > 0.95  # across: the arms' line, square to the axis
+    np.testing.assert_allclose(got.centre, alone.centre)
+    # a head at the end of the longest axis: that axis, however short
+    head = ellipsoid_points(centre + alone.up * 0.45, np.eye(3), [0.09, 0.09, 0.11])
+    headed = silhouettes(rig, [wide, head])
+    own = hull.find_trunk(rig, rig.names, headed, centre, radius=0.35,
+                          prior_up=upright, min_elongation=1.3)
+    assert own.elongation < 1.3 and own.top is not None and not own.carried
+    assert np.degrees(np.arccos(abs(own.up @ alone.up))) < 10
+    # an elongated trunk leaning 35 degrees: its own axis, whatever the last frame's
+    frame = tilted_frame(35, 60)
+    lean = silhouettes(rig, [ellipsoid_points(centre, frame, [0.18, 0.11, 0.27])])
+    leaning = hull.find_trunk(rig, rig.names, lean, centre, radius=0.35,
+                              prior_up=upright, min_elongation=1.3)
+    assert leaning.elongation > 1.3 and not leaning.carried
+    assert np.degrees(np.arccos(leaning.up @ frame[2])) < 4

@@ -100,6 +100,7 @@ class Engine:
         self.previous: np.ndarray | None = None  # (14, 3)
         self.velocity = np.zeros((len(JOINTS), 3))  # metres per frame, for priors
         self.facing = self.arc_direction.copy()
+        self.trunk_up: np.ndarray | None = None  # (3,) the last frame's trunk axis
         self.feet = facing_mod.FeetFacing(self.params)  # the feet's word on the facing
         wide = self.params.identity_wide_feet
         self.identity = identity.IdentityCheck(
@@ -115,6 +116,7 @@ class Engine:
     def reset(self) -> None:
         """Forget the track; the next frame re-initialises from the initial pose."""
         self.previous = None
+        self.trunk_up = None
         self.velocity = np.zeros((len(JOINTS), 3))
         self.seen = identity.Sightings(len(JOINTS))
         self.missed = 0
@@ -343,7 +345,9 @@ class Engine:
             trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
                                         start, self._trunk_radius(),
                                         known=self.views.known_hull(start, records),
-                                        miss_share=self.miss_shares)
+                                        miss_share=self.miss_shares,
+                                        prior_up=self.trunk_up,
+                                        min_elongation=prm.trunk_elongation)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:
@@ -392,6 +396,7 @@ class Engine:
                                                        prm.trunk_from_head, prm.trunk_slack)
             else:
                 mid_hip, mid_sh, up = trunk.paper_trunk(self.top, top_rec, body, mid_hip, head)
+            self.trunk_up = up if trunk_fit is not None else None
             c_trunk = 0.9 if trunk_fit is not None else (
                 0.8 if np.all(np.isfinite(head)) else 0.5)
             for n, p in trunk.place_trunk(mid_hip, mid_sh, up, facing, body).items():

@@ -105,6 +105,11 @@ class EngineParams:
             59.6 -> 48.0 and 63.8 -> 46.7 mm (torso 46 -> 20 and 48 -> 23 mm: it had
             sat 34 mm high, median over the frames of 1-16); a slack of 0.02 gave 52.3 on
             1-16 (torso 28).
+        trunk_elongation: where the hull's trunk is less elongated than this (its
+            spread along the longest axis over the next's) and no head top lies at that
+            axis' end, the trunk keeps the last frame's axis
+            (:func:`mocap.fusion.hull.find_trunk`'s ``prior_up``); 0: always the hull's
+            longest axis, as before the twenty-ninth session (docs/design.md, section 6).
 
     ``hull_miss_share``, ``trunk_from_head`` and ``trunk_slack`` were chosen on studio
     varieties 11-14 (walk and kick, 4 s; never on 1000 and up) and the studio's own look
@@ -256,6 +261,7 @@ class EngineParams:
     shadow_verdicts: bool = False
     trunk_from_head: float = 0.2
     trunk_slack: float = 0.0
+    trunk_elongation: float = 1.4
     flat_below: float = 1.1
     velocity_damping: float = 0.7
     foot_search_below: float = 0.35
@@ -304,6 +310,11 @@ class EngineParams:
                                     and math.isfinite(toe)):
             raise InputError(f"EngineParams: field 'toe_floor': expected None or metres "
                              f"above the floor, got {toe!r}")
+        el = self.trunk_elongation
+        if not (isinstance(el, int | float) and not isinstance(el, bool) and math.isfinite(el)
+                and el >= 0):
+            raise InputError(f"EngineParams: field 'trunk_elongation': expected a ratio "
+                             f">= 0 (0: off), got {el!r}")
         if self.processes not in (1, 2):
             raise InputError(f"EngineParams: field 'processes': expected 1 or 2, "
                              f"got {self.processes!r}")

@@ -141,6 +141,10 @@ class Trunk:
         top: (3,) the hull point farthest along ``up`` within ``top_radius`` of the
             axis (the head's top, when the trunk is upright enough to hold one in the
             grid), or None.
+        elongation: the spread along the hull's longest axis over the spread along the
+            next (near 1: no long axis, and the trunk's is ill-defined).
+        carried: True where ``up`` is the ``prior_up`` :func:`find_trunk` was given,
+            not the hull's longest axis.
     """
 
     centre: np.ndarray
@@ -149,6 +153,8 @@ class Trunk:
     flatness: float
     points: int
     top: np.ndarray | None = None
+    elongation: float = 0.0
+    carried: bool = False
 
 
 def trunk_grid(start: np.ndarray, radius: float, cell: float = 0.03,
@@ -167,6 +173,7 @@ def find_trunk(
     min_points: int = 30, top_beyond: float = 0.35, top_radius: float = 0.1,
     known: tuple[Sequence[str], np.ndarray] | None = None,
     miss_share: float | Sequence[float] = 0.0,
+    prior_up: np.ndarray | None = None, min_elongation: float = 0.0,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -187,6 +194,17 @@ def find_trunk(
             held too few points with the one before (several silhouettes that lost the
             shirt at once leave no trunk in the stricter hull, and a search that then
             starts from the silhouettes' centroids slides down the legs).
+        prior_up, min_elongation: where the hull inside the sphere is less elongated
+            than ``min_elongation`` (the spread along its longest axis over the next's),
+            no head top lies at that axis' end (``top`` None) and ``prior_up`` (3,) unit
+            is given (the last frame's trunk), the trunk's axis is ``prior_up``, its
+            ``top`` looked for along it and ``across`` the widest direction square to
+            it. A rig of a few cameras carves a hull whose chest and arms are as wide
+            as the sphere is tall, and its longest axis is then any direction (held-out
+            variety 1016's walk, four side cameras in a dark room: within 20 degrees of
+            level in frame after frame of a person walking upright, the head's top
+            nowhere along it). A trunk that tilts fast (a high kick's, 20 degrees a
+            frame) is no more elongated, but its axis ends at the head.
     """
     grid = trunk_grid(start, radius, cell, cell_z)
     zs = grid.zs
@@ -210,14 +228,15 @@ def find_trunk(
         xy = grid.to_world(np.stack([c, r], axis=1))
         pts = np.column_stack([xy, np.asarray(zs)[k]])
         fit = _trunk_mode(pts, start, radius, iterations, min_points, top_beyond,
-                          top_radius, cell_z)
+                          top_radius, cell_z, prior_up, min_elongation)
         if fit is not None:
             return fit
     return None
 
 
 def _trunk_mode(pts: np.ndarray, start: np.ndarray, radius: float, iterations: int,
-                min_points: int, top_beyond: float, top_radius: float, cell_z: float
+                min_points: int, top_beyond: float, top_radius: float, cell_z: float,
+                prior_up: np.ndarray | None = None, min_elongation: float = 0.0
                 ) -> Trunk | None:
     """:func:`find_trunk`'s mean shift over the hull points ``pts`` (N, 3)."""
     centre = np.asarray(start, np.float64)
@@ -228,18 +247,35 @@ def _trunk_mode(pts: np.ndarray, start: np.ndarray, radius: float, iterations: i
         if len(inside) < min_points:
             return None
         centre = inside.mean(axis=0)
-    w, v = np.linalg.eigh(np.cov((inside - centre).T))
+    cov = np.cov((inside - centre).T)
+    w, v = np.linalg.eigh(cov)
+    elongation = float(np.sqrt(w[2] / max(w[1], 1e-12)))
     up = v[:, 2] * (1.0 if v[2, 2] >= 0 else -1.0)
-    flat = float(np.sqrt(w[1] / max(w[0], 1e-12)))
+    across, flat = v[:, 1], float(np.sqrt(w[1] / max(w[0], 1e-12)))
+    top = _axis_top(pts, centre, up, top_beyond, top_radius, cell_z)
+    carried = prior_up is not None and elongation < min_elongation and top is None
+    if carried:
+        up = np.asarray(prior_up, dtype=np.float64)
+        square = np.eye(3) - np.outer(up, up)
+        w, v = np.linalg.eigh(square @ cov @ square)  # (the first: ~0, along ``up``)
+        across, flat = v[:, 2], float(np.sqrt(w[2] / max(w[1], 1e-12)))
+        top = _axis_top(pts, centre, up, top_beyond, top_radius, cell_z)
+    return Trunk(centre, up, across, flat, len(inside), top, elongation, carried)
+
+
+def _axis_top(pts: np.ndarray, centre: np.ndarray, up: np.ndarray, beyond: float,
+              radius: float, cell_z: float) -> np.ndarray | None:
+    """:attr:`Trunk.top`: the point of ``pts`` (N, 3) farthest along ``up`` from
+    ``centre``, more than ``beyond`` along it and within ``radius`` of the axis, at
+    its slab's far side; or None."""
     d = pts - centre
     along = d @ up
     off = np.linalg.norm(d - along[:, None] * up, axis=1)
-    cand = (along > top_beyond) & (off < top_radius)
-    top = None
-    if cand.any():
-        i = int(np.argmax(np.where(cand, along, -np.inf)))
-        top = centre + (along[i] + cell_z / 2) * up  # the slab's far side
-    return Trunk(centre, up, v[:, 1], flat, len(inside), top)
+    cand = (along > beyond) & (off < radius)
+    if not cand.any():
+        return None
+    i = int(np.argmax(np.where(cand, along, -np.inf)))
+    return centre + (along[i] + cell_z / 2) * up
 
 
 @dataclass(frozen=True)
