@@ -306,13 +306,11 @@ class EngineParams:
             raise InputError(f"EngineParams: field 'elbow_views_below': expected a share "
                              f"in (0, 1], got {below!r}")
         toe = self.toe_floor
-        if toe is not None and not (isinstance(toe, int | float) and not isinstance(toe, bool)
-                                    and math.isfinite(toe)):
+        if toe is not None and not _real(toe):
             raise InputError(f"EngineParams: field 'toe_floor': expected None or metres "
                              f"above the floor, got {toe!r}")
         el = self.trunk_elongation
-        if not (isinstance(el, int | float) and not isinstance(el, bool) and math.isfinite(el)
-                and el >= 0):
+        if not (_real(el) and el >= 0):
             raise InputError(f"EngineParams: field 'trunk_elongation': expected a ratio "
                              f">= 0 (0: off), got {el!r}")
         if self.processes not in (1, 2):
@@ -321,3 +319,8 @@ class EngineParams:
         if not (isinstance(self.facing_check_every, int) and self.facing_check_every >= 1):
             raise InputError(f"EngineParams: field 'facing_check_every': expected a whole "
                              f"number of frames >= 1, got {self.facing_check_every!r}")
+
+
+def _real(x) -> bool:
+    """A finite int or float, not a bool."""
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
