@@ -78,19 +78,23 @@ def test_the_engine_faces_the_way_the_feet_point(initial_pose, frames_allowed, f
         assert off > 90.0, facing
 
 
-@pytest.mark.parametrize("flip_frames, back", [(6, True), (0, False)])
+@pytest.mark.parametrize("flip_frames, back, filtered",
+                         [(6, True, False), (0, False, False), (6, True, True),
+                          (0, False, True)])
 def test_a_track_turned_half_round_is_turned_back_by_the_feet(initial_pose, flip_frames,
-                                                                back):
+                                                                back, filtered):
     """The facing's sign comes from continuity: a track handed the wrong one (here set
     by hand after three frames) keeps it, unless the feet, pointing against it for
-    ``facing_flip_frames`` frames running, turn it back."""
+    ``facing_flip_frames`` frames running, turn it back; with the facing filtered
+    (``facing_track``) the same: the walk's shoulder lines keep the wrong sign."""
     rig, body, plates, frames, _, _ = initial_pose
-    params = EngineParams(facing_flip_frames=flip_frames)
+    params = EngineParams(facing_flip_frames=flip_frames, facing_track=filtered)
     with Engine(rig, body, plates, params) as engine:
         for f in frames[:3]:
             engine.process(f)
         assert not engine.facing_assumed
         engine.facing = -engine.facing
+        engine.facing_filter.start(engine.facing)
         turned = []
         for f in frames[3:]:
             engine.process(f)

@@ -1,5 +1,7 @@
 """Visual-hull slices and the trunk found in them, on solids drawn into the studio rig."""
 
+import math
+
 import cv2
 import numpy as np
 import pytest
@@ -393,3 +395,43 @@ def test_a_trunk_without_a_long_axis_keeps_the_last_frames(rig):
                               prior_up=upright, min_elongation=1.3)
     assert leaning.elongation > 1.3 and not leaning.carried
     assert np.degrees(np.arccos(leaning.up @ frame[2])) < 4
+
+
+def _hull_of_ellipse(yaw_deg: float, cams_deg, a: float = 0.2, b: float = 0.11,
+                     cell: float = 0.01):
+    """The visual hull (orthographic) of an elliptical trunk whose long axis points
+    ``yaw_deg``, seen by cameras 3 m away at ``cams_deg``: the grid points inside every
+    camera's strip, on five slices; and the cameras' centres."""
+    t = math.radians(yaw_deg)
+    u = np.array([math.cos(t), math.sin(t)])
+    v = np.array([-u[1], u[0]])
+    xs = np.arange(-0.6, 0.6, cell)
+    gx, gy = np.meshgrid(xs, xs)
+    p = np.column_stack([gx.ravel(), gy.ravel()])
+    keep = np.ones(len(p), bool)
+    centres = []
+    for c in cams_deg:
+        d = np.array([math.cos(math.radians(c)), math.sin(math.radians(c))])
+        centres.append(np.array([3 * d[0], 3 * d[1], 1.2]))
+        n = np.array([-d[1], d[0]])
+        keep &= np.abs(p @ n) <= math.hypot(a * (n @ u), b * (n @ v))
+    p = p[keep]
+    pts = np.concatenate([np.column_stack([p, np.full(len(p), z)])
+                          for z in (1.0, 1.05, 1.1, 1.15, 1.2)])
+    return pts, centres
+
+
+def test_the_side_views_widths_give_the_shoulder_line_the_hull_turns():
+    """Five cameras over 120 degrees in front of a trunk turned 20 degrees: its hull
+    is a kite that the views leave uncut behind, whose covariance turns its long axis;
+    the ellipse fitted to the widths each view sees is the trunk's."""
+    pts, cams = _hull_of_ellipse(20.0, [-150, -120, -90, -60, -30])
+    centred = (pts - pts.mean(axis=0))[:, :2]
+    _, vecs = np.linalg.eigh(np.cov(centred.T))
+    cov_off = (math.degrees(math.atan2(vecs[1, 1], vecs[0, 1])) - 20.0 + 90.0) % 180.0 - 90.0
+    axis = hull.widths_axis(pts, np.array([0.0, 0.0, 1.0]), 0.5, cams, 0.01)
+    off = (math.degrees(math.atan2(axis[1], axis[0])) - 20.0 + 90.0) % 180.0 - 90.0
+    assert abs(cov_off) > 4.0, cov_off
+    assert abs(off) < 2.0, off
+    assert axis[2] == 0.0
+    assert hull.widths_axis(pts, np.array([0.0, 0.0, 1.0]), 0.5, cams[:2], 0.01) is None

@@ -102,6 +102,8 @@ class Engine:
         self.facing = self.arc_direction.copy()
         self.trunk_up: np.ndarray | None = None  # (3,) the last frame's trunk axis
         self.feet = facing_mod.FeetFacing(self.params)  # the feet's word on the facing
+        self.facing_filter = facing_mod.FacingTrack()  # the facing and its turn, filtered
+        self.facing_filter.start(self.facing)
         wide = self.params.identity_wide_feet
         self.identity = identity.IdentityCheck(
             self.params.identity_frames,
@@ -280,6 +282,11 @@ class Engine:
         or that the feet turn back, starts again."""
         toes, what = self.feet.step(self.rig, found, [records[n].mask for n in found],
                                     mid_hip, self.facing, self.frame)
+        if what == facing_mod.SHOES:
+            self.facing_filter.signed(toes)
+            return
+        if what is not None:
+            self.facing_filter.start(toes)
         if what == facing_mod.FROM_FEET and toes @ self.facing < 0 and \
                 self.previous is not None:
             self.previous = None
@@ -288,6 +295,25 @@ class Engine:
             self.reset()
             diag.swapped.append("facing")
         self.facing = toes
+
+    def _track_facing(self, fit, top_rec, diag: Diagnostics) -> None:
+        """The facing from :attr:`facing_filter` after this frame's shoulder line (the
+        hull's, else the top view's). A facing that turns more than
+        ``facing_flip_angle`` in one frame has turned the track round: it starts
+        again."""
+        prm = self.params
+        if fit is not None:
+            line = trunk.hull_line(fit, prm.flat_below, prm.facing_widths)
+        elif top_rec is not None:
+            line = trunk.top_line(self.top, top_rec, self.body, prm.round_below)
+        else:
+            line = None
+        if line is not None:
+            self.facing_filter.line(*line)
+        before, self.facing = self.facing, self.facing_filter.facing()
+        if self.facing @ before < np.cos(np.radians(prm.facing_flip_angle)):
+            self.reset()
+            diag.swapped.append("facing")
 
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
@@ -306,7 +332,10 @@ class Engine:
             # is taken to come back facing the arc, as they stood in the initial pose
             self.facing = self.arc_direction.copy()
             self.feet.guess(self.frame)
+            self.facing_filter.start(self.facing)
         self.unseen = 0
+        if prm.facing_track:
+            self.facing_filter.predict()
         found = [c.name for c in rig if c.name in records and records[c.name].found]
         prev = self.previous
         top_rec = records.get(self.top.name) if self.top is not None else None
@@ -356,8 +385,11 @@ class Engine:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
         if np.all(np.isfinite(mid_hip)):
             self._facing_from_feet(found, records, mid_hip, diag)
-        if trunk_fit is not None:
-            self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below)
+        if prm.facing_track:
+            self._track_facing(trunk_fit, top_rec, diag)
+        elif trunk_fit is not None:
+            self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below,
+                                            prm.facing_widths)
         elif top_rec is not None:
             self.facing = trunk.top_facing(self.top, top_rec, body, self.facing,
                                            prm.round_below)

@@ -187,6 +187,25 @@ class EngineParams:
             turned round by two wrong answers); the shoes' shapes alone 72.1; 77.3;
             they and 3 answers of the looser hull 70.7; 77.3; they and 3 of the
             strict hull's 69.2; 77.6.
+        facing_track: the facing filtered over the track
+            (:class:`mocap.engine.facing.FacingTrack`: a belief over directions and
+            turning rates, the shoulder line weighing in up to its sign and by its
+            trust, the strict hull's shoes signed in every frame they speak) instead
+            of the shoulder line blended into the last facing with the sign nearer it;
+            the feet's turn-back above still holds. A dance's spin and a kick's turn
+            run 25-45 degrees a frame, and a blend that lags past a right angle takes
+            the other sign. Chosen on tuning takes (never 1000 and up): replayed
+            offline on the cues the engine logged (45 takes, 8 s and 4 s, 4920
+            frames), the frames turned 90 degrees or more 283 -> 248; with the engine
+            (4 s, the mean of the takes' pooled medians) 84.9 -> 76.5 mm (35-118,
+            kick and walk), 122.8 -> 119.0 (55-324), 181.0 -> 179.5 (257-938), 42.3
+            -> 40.9 (1-6, kick and dance_a), 55.1 -> 55.6 (7-16, kick), 38.2 -> 38.2
+            (1-8, punch).
+        facing_widths: the hull's shoulder line is the mean of its widest direction
+            and the line of the side views' widths
+            (:func:`mocap.fusion.hull.widths_axis`): a raised leg or a punching arm
+            in the trunk's sphere turns the hull's own axis. With ``facing_track``,
+            on the same tuning sets: 75.7, 108.0, 177.3, 41.8, 54.1 and 36.2 mm.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
@@ -280,6 +299,8 @@ class EngineParams:
     facing_flip_frames: int = 2
     facing_flip_angle: float = 120.0
     facing_check_every: int = 1
+    facing_track: bool = True
+    facing_widths: bool = True
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05

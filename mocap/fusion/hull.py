@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -145,6 +145,9 @@ class Trunk:
             next (near 1: no long axis, and the trunk's is ill-defined).
         carried: True where ``up`` is the ``prior_up`` :func:`find_trunk` was given,
             not the hull's longest axis.
+        widths_across: (3,) horizontal unit, the shoulder line (sign-free) of the
+            ellipse whose widths seen from the side cameras match the hull's over the
+            upper trunk (:func:`widths_axis`), or None.
     """
 
     centre: np.ndarray
@@ -155,6 +158,7 @@ class Trunk:
     top: np.ndarray | None = None
     elongation: float = 0.0
     carried: bool = False
+    widths_across: np.ndarray | None = None
 
 
 def trunk_grid(start: np.ndarray, radius: float, cell: float = 0.03,
@@ -230,8 +234,56 @@ def find_trunk(
         fit = _trunk_mode(pts, start, radius, iterations, min_points, top_beyond,
                           top_radius, cell_z, prior_up, min_elongation)
         if fit is not None:
-            return fit
+            sides = [rig[n].center for n in names if rig[n].role == "side"]
+            return replace(fit, widths_across=widths_axis(pts, fit.centre, radius, sides,
+                                                          cell))
     return None
+
+
+def widths_axis(pts: np.ndarray, centre: np.ndarray, radius: float,
+                cameras: Sequence[np.ndarray], cell: float, above: float = 0.5,
+                min_slice: int = 8) -> np.ndarray | None:
+    """The shoulder line (3,) horizontal unit, sign-free, from the hull's widths as
+    the side cameras see them: per horizontal slice of ``pts`` (N, 3) within
+    ``radius`` of ``centre`` and up to ``above`` metres over it, its extent across
+    each camera's line of sight (``cameras``: their centres); an ellipse's squared
+    half-width across a unit direction ``n`` is ``n^T A n``, and the least-squares
+    ``A`` over every slice and camera has its long axis along the shoulders. None with
+    fewer than three cameras or slices to fit.
+
+    Each silhouette bounds the hull exactly across its own line of sight (the body
+    touches both sides of its strip), while a cross-section's other extents are only
+    what the views leave uncut; the hull's covariance weighs those too, and a raised
+    leg or a punching arm in the sphere turns its long axis (on tuning takes' frames,
+    74 of 1680 more than 45 degrees off the truth's shoulder line, 49 this way)."""
+    if len(cameras) < 3:
+        return None
+    d = pts - centre
+    keep = (np.einsum("ij,ij->i", d, d) < radius * radius) & (d[:, 2] >= 0.0) & \
+        (d[:, 2] <= above)
+    p = pts[keep]
+    if len(p) < 3 * min_slice:
+        return None
+    sight = np.asarray(centre)[None, :2] - np.asarray(cameras)[:, :2]
+    sight /= np.linalg.norm(sight, axis=1, keepdims=True)
+    normals = np.column_stack([-sight[:, 1], sight[:, 0]])  # (C, 2)
+    pad = cell * np.abs(normals).sum(axis=1)  # a cell's own extent across each
+    rows, rhs = [], []
+    for z in np.unique(p[:, 2]):
+        s = p[p[:, 2] == z, :2]
+        if len(s) < min_slice:
+            continue
+        proj = s @ normals.T
+        half = 0.5 * (proj.max(axis=0) - proj.min(axis=0) + pad)
+        rows.append(normals)
+        rhs.append(half * half)
+    if len(rows) < 3:
+        return None
+    n = np.concatenate(rows)
+    m = np.column_stack([n[:, 0] ** 2, 2 * n[:, 0] * n[:, 1], n[:, 1] ** 2])
+    a, b, c = np.linalg.lstsq(m, np.concatenate(rhs), rcond=None)[0]
+    _, v = np.linalg.eigh(np.array([[a, b], [b, c]]))
+    return np.array([v[0, 1], v[1, 1], 0.0])
 
 
 def _trunk_mode(pts: np.ndarray, start: np.ndarray, radius: float, iterations: int,

@@ -29,26 +29,62 @@ def blend_facing(current: np.ndarray, candidate: np.ndarray, weight: float) -> n
     return blended if np.all(np.isfinite(blended)) else current
 
 
-def hull_facing(fit: Trunk, current: np.ndarray, flat_below: float) -> np.ndarray:
-    """The facing across the hull's shoulder line (its sign the one nearer ``current``),
-    blended into ``current`` in proportion to how flat the trunk is: not at all below
-    ``flat_below``, fully from ``flat_below + 0.3``."""
-    f = selection.horizontal(cross(fit.across, selection.UP))
+def mean_axis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The mean of two sign-free horizontal unit axes (3,), by their doubled angles."""
+    z = np.exp(2j * np.arctan2(a[1], a[0])) + np.exp(2j * np.arctan2(b[1], b[0]))
+    t = 0.5 * np.angle(z)
+    return np.array([np.cos(t), np.sin(t), 0.0])
+
+
+def hull_line(fit: Trunk, flat_below: float, widths: bool = True
+              ) -> tuple[np.ndarray, float] | None:
+    """The facing across the hull's shoulder line, up to its sign ((3,) horizontal
+    unit), and how far to trust it: not at all where the trunk is no flatter than
+    ``flat_below``, fully from ``flat_below + 0.3``; None where the line is vertical.
+    With ``widths``, the line is the mean of the hull's widest direction and
+    :attr:`~mocap.fusion.hull.Trunk.widths_across` (where there is one)."""
+    across = fit.across
+    if widths and fit.widths_across is not None:
+        across = mean_axis(selection.horizontal(across), fit.widths_across)
+    f = selection.horizontal(cross(across, selection.UP))
     if not np.all(np.isfinite(f)):
-        return current
-    f = f if f @ current >= 0 else -f
-    return blend_facing(current, f, float(np.clip((fit.flatness - flat_below) / 0.3, 0, 1)))
+        return None
+    return f, float(np.clip((fit.flatness - flat_below) / 0.3, 0, 1))
+
+
+def hull_facing(fit: Trunk, current: np.ndarray, flat_below: float,
+                widths: bool = True) -> np.ndarray:
+    """:func:`hull_line`'s facing with the sign nearer ``current``, blended into
+    ``current`` by its trust."""
+    return continued(current, hull_line(fit, flat_below, widths))
+
+
+def top_line(top: Camera, rec: ViewRecord, body: Body, round_below: float
+             ) -> tuple[np.ndarray, float] | None:
+    """The paper's facing from the top view's principal axis, up to its sign, and how
+    far to trust it, by the region's elongation (a rounder region, an arm across the
+    chest that survives the opening, says less); None without an axis."""
+    f = selection.facing_from_top(top, rec, body.shoulder_z, selection.UP)
+    if f is None:
+        return None
+    return f, float(np.clip((rec.elongation - round_below) / 0.4, 0, 1))
 
 
 def top_facing(top: Camera, rec: ViewRecord, body: Body, current: np.ndarray,
                round_below: float) -> np.ndarray:
-    """The paper's facing from the top view's principal axis (sign from continuity),
-    blended into ``current`` in proportion to the region's elongation: a rounder region
-    (an arm across the chest survives the opening) says less about the direction."""
-    f = selection.facing_from_top(top, rec, body.shoulder_z, current)
-    if f is None:
+    """:func:`top_line`'s facing with the sign nearer ``current`` (continuity),
+    blended into ``current`` by its trust."""
+    return continued(current, top_line(top, rec, body, round_below))
+
+
+def continued(current: np.ndarray, line: tuple[np.ndarray, float] | None) -> np.ndarray:
+    """The paper's continuity: a facing known up to its sign, ``line`` ((3,), trust),
+    with the sign nearer ``current``, blended into it by its trust; ``current`` where
+    ``line`` is None."""
+    if line is None:
         return current
-    return blend_facing(current, f, float(np.clip((rec.elongation - round_below) / 0.4, 0, 1)))
+    f, weight = line
+    return blend_facing(current, f if f @ current >= 0 else -f, weight)
 
 
 def head_reach(body: Body, mid_hip: np.ndarray, fit: Trunk | None, radius: float) -> tuple:
