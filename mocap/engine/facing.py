@@ -1,12 +1,13 @@
-"""The feet's word on the facing over a track (a thin stateful tracker over
-:func:`mocap.fusion.legs.toe_facing`).
+"""The facing over a track: the feet's word (:class:`FeetFacing`, a thin stateful
+tracker over :func:`mocap.fusion.legs.toe_facing`) and the facing filtered from frame
+to frame (:class:`FacingTrack`).
 
 The facing's sign comes from continuity (the hull's shoulder line and the top view's
 axis say nothing of front and back). The shoes in the hull near the floor do: each
 reaches further forward of the leg rising from it than behind. They give the facing
 for the first frames of a track, where the paper takes the side cameras' arc (which a
 rig all around the person does not have), and after that they may turn back a track
-that has turned half round.
+that has turned half round; with the filter they also weigh in every frame they speak.
 """
 
 from __future__ import annotations
