@@ -296,10 +296,11 @@ class Engine:
             diag.swapped.append("facing")
         self.facing = toes
 
-    def _track_facing(self, fit, top_rec, diag: Diagnostics) -> None:
-        """The facing from :attr:`facing_filter` after this frame's shoulder line (the
-        hull's, else the top view's). A facing that turns more than
-        ``facing_flip_angle`` in one frame has turned the track round: it starts
+    def _update_facing(self, fit, top_rec, diag: Diagnostics) -> None:
+        """The facing after this frame's shoulder line (the hull's, else the top
+        view's): from :attr:`facing_filter` (``facing_track``), else the line blended
+        into the last facing with the sign nearer it. A filtered facing that turns more
+        than ``facing_flip_angle`` in one frame has turned the track round: it starts
         again."""
         prm = self.params
         if fit is not None:
@@ -308,6 +309,9 @@ class Engine:
             line = trunk.top_line(self.top, top_rec, self.body, prm.round_below)
         else:
             line = None
+        if not prm.facing_track:
+            self.facing = trunk.continued(self.facing, line)
+            return
         if line is not None:
             self.facing_filter.line(*line)
         before, self.facing = self.facing, self.facing_filter.facing()
@@ -376,7 +380,8 @@ class Engine:
                                         known=self.views.known_hull(start, records),
                                         miss_share=self.miss_shares,
                                         prior_up=self.trunk_up,
-                                        min_elongation=prm.trunk_elongation)
+                                        min_elongation=prm.trunk_elongation,
+                                        widths=prm.facing_widths)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:
@@ -385,14 +390,7 @@ class Engine:
             mid_hip = trunk_fit.centre - trunk_fit.up * body.shoulder_height
         if np.all(np.isfinite(mid_hip)):
             self._facing_from_feet(found, records, mid_hip, diag)
-        if prm.facing_track:
-            self._track_facing(trunk_fit, top_rec, diag)
-        elif trunk_fit is not None:
-            self.facing = trunk.hull_facing(trunk_fit, self.facing, prm.flat_below,
-                                            prm.facing_widths)
-        elif top_rec is not None:
-            self.facing = trunk.top_facing(self.top, top_rec, body, self.facing,
-                                           prm.round_below)
+        self._update_facing(trunk_fit, top_rec, diag)
         facing = self.facing
         diag.facing_deg = float(np.degrees(np.arctan2(facing[1], facing[0])))
         choice = selection.select_views(rig, mid_hip, facing, side_found)

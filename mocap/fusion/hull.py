@@ -178,6 +178,7 @@ def find_trunk(
     known: tuple[Sequence[str], np.ndarray] | None = None,
     miss_share: float | Sequence[float] = 0.0,
     prior_up: np.ndarray | None = None, min_elongation: float = 0.0,
+    widths: bool = True,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -209,6 +210,7 @@ def find_trunk(
             level in frame after frame of a person walking upright, the head's top
             nowhere along it). A trunk that tilts fast (a high kick's, 20 degrees a
             frame) is no more elongated, but its axis ends at the head.
+        widths: set the trunk's :attr:`Trunk.widths_across` (:func:`widths_axis`).
     """
     grid = trunk_grid(start, radius, cell, cell_z)
     zs = grid.zs
@@ -233,10 +235,12 @@ def find_trunk(
         pts = np.column_stack([xy, np.asarray(zs)[k]])
         fit = _trunk_mode(pts, start, radius, iterations, min_points, top_beyond,
                           top_radius, cell_z, prior_up, min_elongation)
-        if fit is not None:
+        if fit is not None and widths:
             sides = [rig[n].center for n in names if rig[n].role == "side"]
-            return replace(fit, widths_across=widths_axis(pts, fit.centre, radius, sides,
-                                                          cell))
+            fit = replace(fit, widths_across=widths_axis(pts, fit.centre, radius, sides,
+                                                         cell))
+        if fit is not None:
+            return fit
     return None
 
 

@@ -52,13 +52,6 @@ def hull_line(fit: Trunk, flat_below: float, widths: bool = True
     return f, float(np.clip((fit.flatness - flat_below) / 0.3, 0, 1))
 
 
-def hull_facing(fit: Trunk, current: np.ndarray, flat_below: float,
-                widths: bool = True) -> np.ndarray:
-    """:func:`hull_line`'s facing with the sign nearer ``current``, blended into
-    ``current`` by its trust."""
-    return continued(current, hull_line(fit, flat_below, widths))
-
-
 def top_line(top: Camera, rec: ViewRecord, body: Body, round_below: float
              ) -> tuple[np.ndarray, float] | None:
     """The paper's facing from the top view's principal axis, up to its sign, and how
@@ -68,13 +61,6 @@ def top_line(top: Camera, rec: ViewRecord, body: Body, round_below: float
     if f is None:
         return None
     return f, float(np.clip((rec.elongation - round_below) / 0.4, 0, 1))
-
-
-def top_facing(top: Camera, rec: ViewRecord, body: Body, current: np.ndarray,
-               round_below: float) -> np.ndarray:
-    """:func:`top_line`'s facing with the sign nearer ``current`` (continuity),
-    blended into ``current`` by its trust."""
-    return continued(current, top_line(top, rec, body, round_below))
 
 
 def continued(current: np.ndarray, line: tuple[np.ndarray, float] | None) -> np.ndarray:
