@@ -294,6 +294,41 @@ def test_hand_found_at_its_elbow_moves_to_the_forearm_blob_far_end():
     assert beyond_elbow(rig, at, ends, 8.0, shoulder, other, reach, upper, 0.05) is at
 
 
+def test_skin_blobs_are_believed_in_views_whose_blobs_end_at_the_confirmed_hands():
+    """Blobs of a bare forearm end at its hand; a shirt of the skin's colour makes
+    blobs on the chest, which no hand explains: that view's blobs stop counting."""
+    from mocap.fusion import candidates
+    from mocap.fusion.hands import SkinTrust, beyond_elbow, skin_explained
+    from mocap.views import ViewRecord
+
+    rig = _pair_rig()
+    names = [c.name for c in rig]
+    hands = np.array([[-0.7, 0.0, 1.3], [0.7, 0.0, 1.3]])
+    elbows = np.array([[-0.45, 0.0, 1.35], [0.45, 0.0, 1.35]])
+    chest = (np.array([0.0, 0.1, 1.3]), np.array([0.1, 0.1, 1.1]))
+    forearms = _arm_ends(rig, [(elbows[0], hands[0]), (elbows[1], hands[1])])
+    shirt = _arm_ends(rig, [chest])
+    recs = {names[0]: ViewRecord(names[0], "side", found=True, colour_hands=forearms[names[0]]),
+            names[1]: ViewRecord(names[1], "side", found=True,
+                                 colour_hands=np.vstack([forearms[names[1]], shirt[names[1]],
+                                                         shirt[names[1]]]))}
+    counts = skin_explained(rig, recs, hands, 0.1)
+    assert counts == {names[0]: (2, 2), names[1]: (4, 2)}
+    trust = SkinTrust(0.6, 0.1)
+    assert trust.believed(names) == set()  # no evidence yet: no view's blobs
+    for _ in range(3):
+        trust.update(counts)
+    assert trust.believed(recs) == {names[0]}  # 7/8 against 7/14
+    assert SkinTrust(0.5, 0.1).believed(names) == set(names)  # 1/2: until evidence
+    pool = candidates.skin(recs, ("l_hand", "r_hand"), trust.believed(recs))
+    assert set(pool) == {names[0]}
+    # and a hand at its elbow has no blobs to follow: unchanged
+    r = (elbows[0], 0.0, {n: 0 for n in names})
+    assert beyond_elbow(rig, r, {}, 8.0, np.array([-0.2, 0.0, 1.45]),
+                        np.array([0.2, 0.0, 1.45]), (np.array([-0.2, 0.0, 1.45]), 0.84),
+                        0.29, 0.05) is r
+
+
 def test_bone_line_search_breaks_ties_towards_previous_then_the_ik_bend():
     """Silhouettes that cover everything (every candidate scores 1): the previous
     joint decides, and the IK anchor, weighted more, outweighs it."""

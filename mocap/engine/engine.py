@@ -113,6 +113,9 @@ class Engine:
         self.frame = 0
         self.feet_lost = (False, False)  # per foot: not found in the last frame
         self.seen = identity.Sightings(len(JOINTS))  # each landmark's last sighting and step
+        # which views' skin blobs to believe: the person's and the room's, kept over resets
+        self.skin = (hands_mod.SkinTrust(prm.skin_trust, prm.skin_explain)
+                     if prm.skin_trust > 0 else None)
         self.diagnostics = Diagnostics()
 
     def reset(self) -> None:
@@ -478,7 +481,7 @@ class Engine:
         found_hands = hands_mod.find_hands(
             rig, body, {n: records[n] for n in hand_views}, self.top, top_rec, side_found,
             sils, shoulders, pos[feet_idx], hand_priors, facing, choice.side,
-            (facing_px, limit), prm)
+            (facing_px, limit), prm, self.skin)
         hands = [put(hand, r, consensus.pair_confidence(r))
                  for hand, r in zip(HANDS, found_hands, strict=True)]
         left = selection.left_of(facing)

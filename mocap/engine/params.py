@@ -80,6 +80,11 @@ class EngineParams:
         elbow_margin: a hand found where a forearm's skin blob ends is moved to the
             blob's far end when it sits this much (m) nearer the upper arm's length
             from the shoulder than that end does (it is the elbow).
+        skin_trust, skin_explain: a view's skin blobs are believed once their share
+            ending within ``skin_explain`` m of the hands the contours confirm is
+            ``skin_trust`` or more (:class:`mocap.fusion.hands.SkinTrust`; 0: every
+            view's, as before). On tuning varieties 83 % of the hands the blobs gave
+            were more than 150 mm off, on the studio's own look 6 %.
         min_hand_views: a hand seen by fewer views is believed only within
             ``pair_radius`` metres of its previous position (else: not visible).
         trunk: ``"hull"`` (the trunk and its facing from the visual hull around the
@@ -271,6 +276,8 @@ class EngineParams:
     round_below: float = 1.25
     min_hand_views: int = 3
     pair_radius: float = 0.15
+    skin_trust: float = 0.6
+    skin_explain: float = 0.1
     elbow_margin: float = 0.05
     trunk: str = "hull"
     trunk_radius: float = 1.35

@@ -8,7 +8,7 @@ pixels, ``(K, 2) float64``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 
 import numpy as np
 
@@ -43,12 +43,15 @@ def labelled(
     return pools, labels
 
 
-def skin(records: Mapping[str, ViewRecord], names: Sequence[str]) -> dict[str, np.ndarray]:
+def skin(records: Mapping[str, ViewRecord], names: Sequence[str],
+         believed: Collection[str] | None = None) -> dict[str, np.ndarray]:
     """camera -> (K, 2) pixels: the features labelled as ``names`` plus both ends of
-    each skin-coloured blob (a hand off the contour, in front of the body)."""
+    each skin-coloured blob (a hand off the contour, in front of the body) -- of the
+    views in ``believed`` only (None: every view's)."""
     out = {}
     for n, rec in records.items():
-        pts = [rec.features[f] for f in names if f in rec.features] + list(rec.colour_hands)
+        blobs = list(rec.colour_hands) if believed is None or n in believed else []
+        pts = [rec.features[f] for f in names if f in rec.features] + blobs
         if pts:
             out[n] = np.array(pts)
     return out

@@ -6,7 +6,8 @@ In order, each step only for what the one before left unfound:
    (:func:`mocap.fusion.consensus.consensus_pair`: priors, left/right of the facing, a hand
    found alone on its own side of the mid-shoulders);
 2. the ends of skin-coloured blobs (a hand in front of the body is off the contour),
-   as a pair when both hands are missing;
+   as a pair when both hands are missing -- of the views whose blobs have ended at
+   the hands the contours confirm (:class:`SkinTrust`);
 3. a hand found where its elbow is moves to its forearm blob's far end
    (:func:`beyond_elbow`);
 4. a hand only the top camera sees: the topmost body point down its ray
@@ -19,7 +20,7 @@ silhouettes and the previous pose.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -58,11 +59,65 @@ def rule_line(top: Camera | None, top_rec: ViewRecord | None, body: Body,
 TIP_INSET_PX = 3.0  # how far inside the top view's region a hand tip's ray is cast
 
 
+def skin_explained(rig: Rig, records: Mapping[str, ViewRecord], hands: np.ndarray,
+                   radius: float) -> dict[str, tuple[int, int]]:
+    """Per view with skin blobs: ``(blobs, explained)``, how many it has and how many of
+    them end within ``radius`` metres (as seen at that depth) of either hand (2, 3)."""
+    out = {}
+    for n, rec in records.items():
+        ends = np.asarray(rec.colour_hands, dtype=np.float64).reshape(-1, 2, 2)
+        if not len(ends):
+            continue
+        cam = rig[n]
+        px = cam.project(hands)  # (2, 2)
+        depth = np.maximum(cam.to_camera(hands)[:, 2], 0.1)
+        r = radius * cam.K[0, 0] / depth  # (2,) px
+        d = np.linalg.norm(ends[:, :, None] - px[None, None], axis=3)  # (B, 2 ends, 2 hands)
+        with np.errstate(invalid="ignore"):
+            near = (d <= r[None, None]).any(axis=(1, 2))
+        out[n] = (len(ends), int(near.sum()))
+    return out
+
+
+class SkinTrust:
+    """Which views' skin blobs are believed, learned from the person as the track goes.
+
+    The skin box (:mod:`mocap.views.colour`) is fixed, and people are not: a shirt of
+    the skin's own colour, bare legs, a wall behind of that colour all make blobs, and
+    a very dark skin none. In the frames whose hands the contours confirm (both, by
+    ``min_hand_views`` views), each view's blobs are counted, and those with an end at
+    either hand (:func:`skin_explained`); a view's blobs are believed while
+    ``(explained + 1) / (blobs + 2)`` is ``threshold`` or more, so none before any
+    evidence. On the studio's own look (bare arms) 81-91 % of the blobs end at a hand;
+    on tuning varieties most views 2-55 %.
+
+    Args:
+        threshold: the share of blobs at a hand above which a view is believed.
+        radius: metres from a hand within which a blob's end explains it.
+    """
+
+    def __init__(self, threshold: float, radius: float) -> None:
+        self.threshold, self.radius = threshold, radius
+        self.blobs: dict[str, int] = {}
+        self.explained: dict[str, int] = {}
+
+    def update(self, counts: Mapping[str, tuple[int, int]]) -> None:
+        """Add one frame's :func:`skin_explained` counts."""
+        for n, (b, e) in counts.items():
+            self.blobs[n] = self.blobs.get(n, 0) + b
+            self.explained[n] = self.explained.get(n, 0) + e
+
+    def believed(self, names: Iterable[str]) -> set[str]:
+        """Those of the views ``names`` whose blobs are believed now."""
+        return {n for n in names if (self.explained.get(n, 0) + 1) / (self.blobs.get(n, 0) + 2)
+                >= self.threshold}
+
+
 def find_hands(
     rig: Rig, body: Body, records: Mapping[str, ViewRecord], top: Camera | None,
     top_rec: ViewRecord | None, side: Sequence[str], sils: limbs.SilhouetteSet,
     shoulders: np.ndarray, feet: np.ndarray, priors, facing: np.ndarray,
-    selected_side: str | None, rule, prm: EngineParams,
+    selected_side: str | None, rule, prm: EngineParams, skin: SkinTrust | None = None,
 ) -> list:
     """Both hands' results (left, right) for one frame.
 
@@ -75,6 +130,8 @@ def find_hands(
         selected_side: the side camera the view selection chose (the paper's pair).
         rule: :func:`rule_line`'s ``(facing_px, limit)``.
         prm: the engine's parameters (stereo threshold, view counts, radii).
+        skin: the views' skin blobs' trust, updated here from this frame's contour
+            hands; None: every view's blobs are used.
     """
     reach_arm, fold_arm = arm_reach(body)
     thr = prm.max_stereo_error
@@ -103,7 +160,13 @@ def find_hands(
     # the views that agree. A forearm's blob ends at the elbow too, an upper arm from
     # its shoulder: nothing that near either shoulder is a hand; nor where the other
     # hand is. Both hands missing: the skin candidates assigned as a pair.
-    skin_pool = candidates.skin(records, HANDS)
+    believed = None
+    if skin is not None:
+        if all(h is not None and len(h[2]) >= prm.min_hand_views for h in hands):
+            skin.update(skin_explained(rig, records, np.array([h[0] for h in hands]),
+                                       skin.radius))
+        believed = skin.believed(records)
+    skin_pool = candidates.skin(records, HANDS, believed)
     skin_avoid = (avoid[0], np.r_[np.full(2, max(fold_arm, prm.skin_shoulder_gap)),
                                   avoid[1][2:]])
     if hands[0] is None and hands[1] is None:
@@ -128,7 +191,8 @@ def find_hands(
         # the contours' lone hand took its side of the body, the skin found the other
         # hand there: each is where the other just was
         hands.reverse()
-    ends = {n: rec.colour_hands for n, rec in records.items()}
+    ends = {n: rec.colour_hands for n, rec in records.items()
+            if believed is None or n in believed}
     for k in range(2):
         if hands[k] is not None:
             other = hands[1 - k][0][None] if hands[1 - k] is not None else np.zeros((0, 3))
@@ -193,8 +257,8 @@ def beyond_elbow(
     def off(p, s):
         return abs(float(np.linalg.norm(p - s)) - upper_arm)
 
-    if off(r[0], shoulder) > 3 * margin:
-        return r  # not where an elbow can be
+    if off(r[0], shoulder) > 3 * margin or not ends:
+        return r  # not where an elbow can be, or no blobs to follow
     names = list(ends)
     near = dict(zip(names, rig.project(r[0][None], names)[:, 0], strict=True))
     depth = {n: max(float(rig[n].to_camera(r[0][None])[0, 2]), 0.1) for n in names}
