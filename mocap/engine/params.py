@@ -83,7 +83,7 @@ class EngineParams:
         skin_trust, skin_explain: a view's skin blobs are believed once their share
             ending within ``skin_explain`` m of the hands the contours confirm is
             ``skin_trust`` or more (:class:`mocap.fusion.hands.SkinTrust`; 0: every
-            view's, as before). On tuning varieties 83 % of the hands the blobs gave
+            view's, as before). On 33 tuning takes 79 % of the hands the blobs gave
             were more than 150 mm off, on the studio's own look 6 %.
         min_hand_views: a hand seen by fewer views is believed only within
             ``pair_radius`` metres of its previous position (else: not visible).
