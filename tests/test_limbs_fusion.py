@@ -322,6 +322,16 @@ def test_skin_blobs_are_believed_in_views_whose_blobs_end_at_the_confirmed_hands
     assert SkinTrust(0.5, 0.1).believed(names) == set(names)  # 1/2: until evidence
     pool = candidates.skin(recs, ("l_hand", "r_hand"), trust.believed(recs))
     assert set(pool) == {names[0]}
+    # the debug picture draws the blobs of a view not believed grey, not magenta
+    from app.render.overlay import draw_view
+    img = np.zeros((480, 640, 3), np.uint8)
+    for believed, colour in ((True, (255, 0, 255)), (False, (150, 150, 150))):
+        pic = draw_view(img, ViewRecord(names[1], "side", colour_hands=recs[names[1]].colour_hands),
+                        skin_believed=believed)
+        q = np.round(recs[names[1]].colour_hands[0]).astype(int)
+        box = pic[q[1] - 6:q[1] + 7, q[0] - 6:q[0] + 7].reshape(-1, 3)
+        assert (box == colour).all(axis=1).any()
+        assert believed or not (box == (255, 0, 255)).all(axis=1).any()
     # and a hand at its elbow has no blobs to follow: unchanged
     r = (elbows[0], 0.0, {n: 0 for n in names})
     assert beyond_elbow(rig, r, {}, 8.0, np.array([-0.2, 0.0, 1.45]),

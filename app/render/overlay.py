@@ -19,9 +19,11 @@ COLOURS = {  # BGR
 
 
 def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "", scale: float = 1.0,
-              resized: bool = False) -> np.ndarray:
+              resized: bool = False, skin_believed: bool = True) -> np.ndarray:
     """``image`` (H, W, 3) uint8 BGR resized by ``scale``, with the record drawn on it
-    (``resized``: the image is already that size; the record's pixels are not)."""
+    (``resized``: the image is already that size; the record's pixels are not). The skin
+    blobs' ends are magenta squares, grey where the view's blobs are not believed
+    (``skin_believed``, :class:`mocap.fusion.hands.SkinTrust`)."""
     if resized:
         out = image.copy()
     elif scale != 1.0:
@@ -50,9 +52,10 @@ def draw_view(image: np.ndarray, rec: ViewRecord, title: str = "", scale: float 
         normal = np.array([-rec.axis[1], rec.axis[0]])
         cv2.line(out, _pt(c - 60 * s * normal), _pt(c + 60 * s * normal), (255, 0, 255), 1,
                  cv2.LINE_AA)
+    blob_colour = (255, 0, 255) if skin_believed else (150, 150, 150)
     for p in rec.colour_hands:
         q = _pt(p * s)
-        cv2.rectangle(out, (q[0] - 5, q[1] - 5), (q[0] + 5, q[1] + 5), (255, 0, 255), 2)
+        cv2.rectangle(out, (q[0] - 5, q[1] - 5), (q[0] + 5, q[1] + 5), blob_colour, 2)
     font = 0.45 if s >= 0.75 else 0.4
     for name, p in rec.features.items():
         col = COLOURS.get(name, (255, 255, 255))
@@ -102,7 +105,11 @@ def debug_picture(frames: dict[str, np.ndarray], diag, caption: str = "") -> np.
             role = " [front]"
         elif name == diag.side:
             role = " [side]"
-        tiles.append(draw_view(img, rec, name + role) if rec is not None else img)
+        if rec is None:
+            tiles.append(img)
+            continue
+        believed = diag.skin_believed is None or name in diag.skin_believed
+        tiles.append(draw_view(img, rec, name + role, skin_believed=believed))
     pic = mosaic(tiles)
     text = caption or (
         f"facing {diag.facing_deg:.0f} deg  hands {diag.hand_mode}  "

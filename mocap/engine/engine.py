@@ -482,6 +482,8 @@ class Engine:
             rig, body, {n: records[n] for n in hand_views}, self.top, top_rec, side_found,
             sils, shoulders, pos[feet_idx], hand_priors, facing, choice.side,
             (facing_px, limit), prm, self.skin)
+        if self.skin is not None:
+            diag.skin_believed = tuple(sorted(self.skin.believed(hand_views)))
         hands = [put(hand, r, consensus.pair_confidence(r))
                  for hand, r in zip(HANDS, found_hands, strict=True)]
         left = selection.left_of(facing)
