@@ -87,9 +87,9 @@ class SkinTrust:
     a very dark skin none. In the frames whose hands the contours confirm (both, by
     ``min_hand_views`` views), each view's blobs are counted, and those with an end at
     either hand (:func:`skin_explained`); a view's blobs are believed while
-    ``(explained + 1) / (blobs + 2)`` is ``threshold`` or more, so none before any
-    evidence. On the studio's own look (bare arms) 81-91 % of the blobs end at a hand;
-    on tuning varieties most views 2-55 %.
+    ``(explained + 1) / (blobs + 2)`` is ``threshold`` or more (so, with a threshold
+    over one half, none before any evidence). On the studio's own look (bare arms)
+    81-91 % of the blobs end at a hand; on tuning varieties most views 2-55 %.
 
     Args:
         threshold: the share of blobs at a hand above which a view is believed.
