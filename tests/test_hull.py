@@ -435,3 +435,55 @@ def test_the_side_views_widths_give_the_shoulder_line_the_hull_turns():
     assert abs(off) < 2.0, off
     assert axis[2] == 0.0
     assert hull.widths_axis(pts, np.array([0.0, 0.0, 1.0]), 0.5, cams[:2], 0.01) is None
+
+
+def _swung_arm(shoulder, swing_deg, length=0.3):
+    """An upper arm hanging from ``shoulder`` (3,), swung ``swing_deg`` forward (+Y)."""
+    s = math.radians(swing_deg)
+    d = np.array([0.0, math.sin(s), -math.cos(s)])
+    a = np.cross(d, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    return ellipsoid_points(np.asarray(shoulder) + 0.5 * length * d,
+                            np.stack([a, np.cross(d, a), d]), [0.05, 0.05, 0.5 * length + 0.04])
+
+
+def test_the_chests_widths_turn_less_with_arms_swung_as_in_a_walk(rig):
+    """A walk swings one arm forward and the other back: the upper trunk's slices hold
+    the upper arms, and its widths' line turns towards the arms' diagonal; the chest's
+    slices alone (next to the shoulders, where a swung arm has moved least) turn less.
+    The chest's line is taken for an upright trunk whose arms hang below the chest
+    only (``chest_clear``: a leaning trunk's horizontal slices are stretched along its
+    lean; a raised arm lies in the chest's slices)."""
+    from dataclasses import replace
+
+    from mocap.fusion import trunk
+    centre = np.array([0.0, 0.0, 1.15])
+    torso = ellipsoid_points(centre, np.eye(3), [0.18, 0.11, 0.30])
+    arms = [_swung_arm((-0.21, 0.0, 1.42), 30), _swung_arm((0.21, 0.0, 1.42), -30)]
+    fit = hull.find_trunk(rig, rig.names, silhouettes(rig, [torso] + arms), centre,
+                          radius=0.39, chest=(0.1, 0.35))
+
+    def off(v):  # degrees off the shoulder line (X), sign-free
+        return abs((math.degrees(math.atan2(v[1], v[0])) + 90.0) % 180.0 - 90.0)
+
+    assert off(fit.widths_across) > 15.0, off(fit.widths_across)
+    assert off(fit.chest_across) < off(fit.widths_across) - 5.0
+    line, _ = trunk.hull_line(fit, 1.0, True, chest=True)
+    np.testing.assert_allclose(abs(line @ fit.chest_across), 0.0, atol=1e-9)
+    line, _ = trunk.hull_line(fit, 1.0, True)
+    mean = trunk.mean_axis(fit.across, fit.widths_across)
+    np.testing.assert_allclose(abs(line @ mean), 0.0, atol=1e-9)
+    # the chest is clear where the trunk stands upright and the arms hang below it
+    hanging = np.array([[-0.21, 0.15, 1.16], [0.21, -0.15, 1.16],
+                        [-0.22, 0.35, 0.9], [0.22, -0.3, 0.9]])  # elbows, hands
+    assert trunk.chest_clear(fit, hanging, 0.1, 0.97)
+    guard = hanging.copy()
+    guard[2] = [-0.1, 0.25, 1.4]  # a fist at the chin
+    assert not trunk.chest_clear(fit, guard, 0.1, 0.97)
+    assert not trunk.chest_clear(fit, hanging[[0, 1, 3, 3]] * [1, 1, np.nan], 0.1, 0.97)
+    leaning = replace(fit, up=np.array([0.0, np.sin(0.5), np.cos(0.5)]))
+    assert not trunk.chest_clear(leaning, hanging, 0.1, 0.97)
+    # without the chest's band: no chest line, and the line is the mean as before
+    plain = hull.find_trunk(rig, rig.names, silhouettes(rig, [torso] + arms), centre,
+                            radius=0.39)
+    assert plain.chest_across is None

@@ -51,6 +51,10 @@ from mocap.model.rig import Rig
 from mocap.views.analyzer import ViewRecord
 from mocap.views.silhouette import SilhouetteParams
 
+ARMS = ("l_elbow", "r_elbow", "l_hand", "r_hand")
+"""The landmarks whose last positions say whether the chest's slices are clear of the arms
+(:func:`mocap.fusion.trunk.chest_clear`)."""
+
 
 class Engine:
     """The multi-view pose engine (thin state around the pure functions).
@@ -307,7 +311,11 @@ class Engine:
         again."""
         prm = self.params
         if fit is not None:
-            line = trunk.hull_line(fit, prm.flat_below, prm.facing_widths)
+            arms = (self.previous[[JI[n] for n in ARMS]] if self.previous is not None
+                    else None)
+            chest = prm.facing_chest is not None and trunk.chest_clear(
+                fit, arms, prm.facing_chest[0] * self.body.shoulder_height, prm.facing_upright)
+            line = trunk.hull_line(fit, prm.flat_below, prm.facing_widths, chest)
         elif top_rec is not None:
             line = trunk.top_line(self.top, top_rec, self.body, prm.round_below)
         else:
@@ -378,13 +386,15 @@ class Engine:
         trunk_fit = None
         if prm.trunk == "hull" and start is not None:
             t0 = time.perf_counter()
+            chest = (None if prm.facing_chest is None
+                     else tuple(b * body.shoulder_height for b in prm.facing_chest))
             trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
                                         start, self._trunk_radius(),
                                         known=self.views.known_hull(start, records),
                                         miss_share=self.miss_shares,
                                         prior_up=self.trunk_up,
                                         min_elongation=prm.trunk_elongation,
-                                        widths=prm.facing_widths)
+                                        widths=prm.facing_widths, chest=chest)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:

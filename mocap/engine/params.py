@@ -211,6 +211,17 @@ class EngineParams:
             (:func:`mocap.fusion.hull.widths_axis`): a raised leg or a punching arm
             in the trunk's sphere turns the hull's own axis. With ``facing_track``,
             on the same tuning sets: 75.7, 108.0, 177.3, 41.8, 54.1 and 36.2 mm.
+        facing_chest, facing_upright: where the trunk's axis is within
+            ``facing_upright`` (a cosine) of the vertical and last frame's elbows and
+            hands all lie below the chest (``facing_chest``'s first figure), the
+            shoulder line is the widths' line of the chest's slices alone, from
+            ``facing_chest`` (low, high) shoulder heights over the trunk's centre
+            (:func:`mocap.fusion.trunk.chest_clear`); None: never. A walk's swinging
+            forearms lie in the whole upper trunk's slices and turn both lines with
+            the arms' swing (on a tuning walk 14 degrees one way and 10 the other,
+            while the truth's shoulders turned 1-14 degrees the other way). Chosen
+            on tuning takes' logged hull lines (37 takes): the line's median /
+            p90 error in the walks 6.4 / 13.7 -> 3.5 / 8.9 degrees.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
@@ -308,6 +319,8 @@ class EngineParams:
     facing_check_every: int = 1
     facing_track: bool = True
     facing_widths: bool = True
+    facing_chest: tuple | None = (0.35, 1.2)
+    facing_upright: float = 0.97
     identity_frames: int = 4
     identity_margin: float = 0.15
     identity_margin_feet: float = 0.05

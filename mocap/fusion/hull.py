@@ -148,6 +148,8 @@ class Trunk:
         widths_across: (3,) horizontal unit, the shoulder line (sign-free) of the
             ellipse whose widths seen from the side cameras match the hull's over the
             upper trunk (:func:`widths_axis`), or None.
+        chest_across: the same from the chest's slices alone (the ``chest`` band of
+            :func:`find_trunk`), or None.
     """
 
     centre: np.ndarray
@@ -159,6 +161,7 @@ class Trunk:
     elongation: float = 0.0
     carried: bool = False
     widths_across: np.ndarray | None = None
+    chest_across: np.ndarray | None = None
 
 
 def trunk_grid(start: np.ndarray, radius: float, cell: float = 0.03,
@@ -178,7 +181,7 @@ def find_trunk(
     known: tuple[Sequence[str], np.ndarray] | None = None,
     miss_share: float | Sequence[float] = 0.0,
     prior_up: np.ndarray | None = None, min_elongation: float = 0.0,
-    widths: bool = True,
+    widths: bool = True, chest: tuple[float, float] | None = None,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -211,6 +214,8 @@ def find_trunk(
             nowhere along it). A trunk that tilts fast (a high kick's, 20 degrees a
             frame) is no more elongated, but its axis ends at the head.
         widths: set the trunk's :attr:`Trunk.widths_across` (:func:`widths_axis`).
+        chest: with ``widths``, ``(low, high)`` metres over the sphere's centre: the
+            slices of :attr:`Trunk.chest_across`.
     """
     grid = trunk_grid(start, radius, cell, cell_z)
     zs = grid.zs
@@ -239,14 +244,17 @@ def find_trunk(
             sides = [rig[n].center for n in names if rig[n].role == "side"]
             fit = replace(fit, widths_across=widths_axis(pts, fit.centre, radius, sides,
                                                          cell))
+            if chest is not None:
+                fit = replace(fit, chest_across=widths_axis(pts, fit.centre, radius, sides,
+                                                            cell, *chest))
         if fit is not None:
             return fit
     return None
 
 
 def widths_axis(pts: np.ndarray, centre: np.ndarray, radius: float,
-                cameras: Sequence[np.ndarray], cell: float, above: float = 0.5,
-                min_slice: int = 8) -> np.ndarray | None:
+                cameras: Sequence[np.ndarray], cell: float, below: float = 0.0,
+                above: float = 0.5, min_slice: int = 8) -> np.ndarray | None:
     """The shoulder line (3,) horizontal unit, sign-free, from the hull's widths as
     the side cameras see them: per horizontal slice of ``pts`` (N, 3) within
     ``radius`` of ``centre`` and up to ``above`` metres over it, its extent across
@@ -263,7 +271,7 @@ def widths_axis(pts: np.ndarray, centre: np.ndarray, radius: float,
     if len(cameras) < 3:
         return None
     d = pts - centre
-    keep = (np.einsum("ij,ij->i", d, d) < radius * radius) & (d[:, 2] >= 0.0) & \
+    keep = (np.einsum("ij,ij->i", d, d) < radius * radius) & (d[:, 2] >= below) & \
         (d[:, 2] <= above)
     p = pts[keep]
     if len(p) < 3 * min_slice:

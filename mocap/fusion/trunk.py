@@ -36,20 +36,38 @@ def mean_axis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([np.cos(t), np.sin(t), 0.0])
 
 
-def hull_line(fit: Trunk, flat_below: float, widths: bool = True
+def hull_line(fit: Trunk, flat_below: float, widths: bool = True, chest: bool = False
               ) -> tuple[np.ndarray, float] | None:
     """The facing across the hull's shoulder line, up to its sign ((3,) horizontal
     unit), and how far to trust it: not at all where the trunk is no flatter than
     ``flat_below``, fully from ``flat_below + 0.3``; None where the line is vertical.
     With ``widths``, the line is the mean of the hull's widest direction and
-    :attr:`~mocap.fusion.hull.Trunk.widths_across` (where there is one)."""
+    :attr:`~mocap.fusion.hull.Trunk.widths_across` (where there is one); with
+    ``chest`` too (:func:`chest_clear`), the chest's widths alone
+    (:attr:`~mocap.fusion.hull.Trunk.chest_across`, where there is one)."""
     across = fit.across
-    if widths and fit.widths_across is not None:
+    if widths and chest and fit.chest_across is not None:
+        across = fit.chest_across
+    elif widths and fit.widths_across is not None:
         across = mean_axis(selection.horizontal(across), fit.widths_across)
     f = selection.horizontal(cross(across, selection.UP))
     if not np.all(np.isfinite(f)):
         return None
     return f, float(np.clip((fit.flatness - flat_below) / 0.3, 0, 1))
+
+
+def chest_clear(fit: Trunk, arms: np.ndarray | None, low: float, upright: float) -> bool:
+    """Whether the chest's slices (from ``low`` metres over the trunk's centre) hold
+    the trunk and the upper arms only, so that their widths alone give the shoulder
+    line: the trunk's axis within ``upright`` (a cosine) of the vertical (a leaning
+    trunk's horizontal slices stretch along its lean), and ``arms`` ((4, 3) both
+    elbows and hands, last frame's) all found and below them (a punch's arm, a guard's
+    fist or a balancing arm lies in them; arms hanging, as in a walk, do not, and
+    there the whole upper trunk's slices, which hold the swinging forearms, turn
+    with the arms' swing)."""
+    if arms is None or not np.all(np.isfinite(arms)) or fit.up[2] < upright:
+        return False
+    return bool(np.all(arms[:, 2] < fit.centre[2] + low))
 
 
 def top_line(top: Camera, rec: ViewRecord, body: Body, round_below: float
