@@ -219,9 +219,14 @@ class EngineParams:
             (:func:`mocap.fusion.trunk.chest_clear`); None: never. A walk's swinging
             forearms lie in the whole upper trunk's slices and turn both lines with
             the arms' swing (on a tuning walk 14 degrees one way and 10 the other,
-            while the truth's shoulders turned 1-14 degrees the other way). Chosen
-            on tuning takes' logged hull lines (37 takes): the line's median /
-            p90 error in the walks 6.4 / 13.7 -> 3.5 / 8.9 degrees.
+            while the truth's shoulders turned 1-14 degrees the other way). On the
+            hull lines logged over 37 tuning takes, the chest's line alone was off
+            the truth's by 3.5 / 8.9 degrees (median / p90) in the walks' frames
+            against 6.4 / 13.7, and no better in the kicks' and dances' (a lean;
+            the punches' arms lie in the chest): hence the two gates. With the
+            engine (the mean of the takes' pooled medians): walk 1-12 (8 s) 34.6 ->
+            32.7 mm, 35-118 70.4 -> 70.3, 55-324 100.0 -> 99.1, 257-938 169.2 ->
+            168.8, 1-6 38.4 -> 38.2, 7-16 52.3 -> 52.3, punch 1-8 33.4 -> 33.4.
         identity_frames, identity_margin: a pair's labels (hands, feet) are swapped
             back when they have contradicted the body for ``identity_frames`` frames
             running (each out of its own root's reach and within the other's), or
