@@ -394,7 +394,8 @@ class Engine:
                                         miss_share=self.miss_shares,
                                         prior_up=self.trunk_up,
                                         min_elongation=prm.trunk_elongation,
-                                        widths=prm.facing_widths, chest=chest)
+                                        widths=prm.facing_widths, chest=chest,
+                                        chest_upright=prm.facing_upright)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
         if trunk_fit is None and mid_hip is None:

@@ -218,7 +218,7 @@ class EngineParams:
             ``facing_chest`` (low, high) shoulder heights over the trunk's centre
             (:func:`mocap.fusion.trunk.chest_clear`); None: never. A walk's swinging
             forearms lie in the whole upper trunk's slices and turn both lines with
-            the arms' swing (on a tuning walk 14 degrees one way and 10 the other,
+            the arms' swing (on a tuning walk 14 degrees one way and 9 the other,
             while the truth's shoulders turned 1-14 degrees the other way). On the
             hull lines logged over 37 tuning takes, the chest's line alone was off
             the truth's by 3.5 / 8.9 degrees (median / p90) in the walks' frames

@@ -182,6 +182,7 @@ def find_trunk(
     miss_share: float | Sequence[float] = 0.0,
     prior_up: np.ndarray | None = None, min_elongation: float = 0.0,
     widths: bool = True, chest: tuple[float, float] | None = None,
+    chest_upright: float = -1.0,
 ) -> Trunk | None:
     """The trunk as the mean-shift mode of the hull near ``start`` (3,) metres.
 
@@ -214,8 +215,10 @@ def find_trunk(
             nowhere along it). A trunk that tilts fast (a high kick's, 20 degrees a
             frame) is no more elongated, but its axis ends at the head.
         widths: set the trunk's :attr:`Trunk.widths_across` (:func:`widths_axis`).
-        chest: with ``widths``, ``(low, high)`` metres over the sphere's centre: the
-            slices of :attr:`Trunk.chest_across`.
+        chest, chest_upright: with ``widths``, ``(low, high)`` metres over the
+            sphere's centre: the slices of :attr:`Trunk.chest_across`, set for a trunk
+            whose axis is within ``chest_upright`` (a cosine) of the vertical only
+            (:func:`mocap.fusion.trunk.chest_clear` asks no other).
     """
     grid = trunk_grid(start, radius, cell, cell_z)
     zs = grid.zs
@@ -244,7 +247,7 @@ def find_trunk(
             sides = [rig[n].center for n in names if rig[n].role == "side"]
             fit = replace(fit, widths_across=widths_axis(pts, fit.centre, radius, sides,
                                                          cell))
-            if chest is not None:
+            if chest is not None and fit.up[2] >= chest_upright:
                 fit = replace(fit, chest_across=widths_axis(pts, fit.centre, radius, sides,
                                                             cell, *chest))
         if fit is not None:
@@ -257,7 +260,7 @@ def widths_axis(pts: np.ndarray, centre: np.ndarray, radius: float,
                 above: float = 0.5, min_slice: int = 8) -> np.ndarray | None:
     """The shoulder line (3,) horizontal unit, sign-free, from the hull's widths as
     the side cameras see them: per horizontal slice of ``pts`` (N, 3) within
-    ``radius`` of ``centre`` and up to ``above`` metres over it, its extent across
+    ``radius`` of ``centre`` and ``below`` to ``above`` metres over it, its extent across
     each camera's line of sight (``cameras``: their centres); an ellipse's squared
     half-width across a unit direction ``n`` is ``n^T A n``, and the least-squares
     ``A`` over every slice and camera has its long axis along the shoulders. None with
