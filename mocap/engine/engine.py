@@ -227,6 +227,13 @@ class Engine:
     def _trunk_radius(self) -> float:
         return self.params.trunk_radius * self.body.shoulder_height
 
+    def _chest_band(self) -> tuple[float, float] | None:
+        """The chest's slices, (low, high) metres over the trunk's centre, or None
+        (``facing_chest``)."""
+        band = self.params.facing_chest
+        return None if band is None else (band[0] * self.body.shoulder_height,
+                                          band[1] * self.body.shoulder_height)
+
     def process(self, frames: dict[str, np.ndarray | None], t: float | None = None) -> Pose:
         """Estimate the pose from one synchronised set of frames.
 
@@ -311,10 +318,11 @@ class Engine:
         again."""
         prm = self.params
         if fit is not None:
+            band = self._chest_band()
             arms = (self.previous[[JI[n] for n in ARMS]] if self.previous is not None
                     else None)
-            chest = prm.facing_chest is not None and trunk.chest_clear(
-                fit, arms, prm.facing_chest[0] * self.body.shoulder_height, prm.facing_upright)
+            chest = band is not None and trunk.chest_clear(fit, arms, band[0],
+                                                           prm.facing_upright)
             line = trunk.hull_line(fit, prm.flat_below, prm.facing_widths, chest)
         elif top_rec is not None:
             line = trunk.top_line(self.top, top_rec, self.body, prm.round_below)
@@ -386,15 +394,13 @@ class Engine:
         trunk_fit = None
         if prm.trunk == "hull" and start is not None:
             t0 = time.perf_counter()
-            chest = (None if prm.facing_chest is None
-                     else tuple(b * body.shoulder_height for b in prm.facing_chest))
             trunk_fit = hull.find_trunk(rig, found, [records[n].mask for n in found],
                                         start, self._trunk_radius(),
                                         known=self.views.known_hull(start, records),
                                         miss_share=self.miss_shares,
                                         prior_up=self.trunk_up,
                                         min_elongation=prm.trunk_elongation,
-                                        widths=prm.facing_widths, chest=chest,
+                                        widths=prm.facing_widths, chest=self._chest_band(),
                                         chest_upright=prm.facing_upright)
             diag.timings["hull"] = time.perf_counter() - t0 + self.views.hull_time
         self.views.hull_part, self.views.hull_time = None, 0.0
