@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mocap.engine import Engine, EngineParams
+from mocap.engine.workers import FeatureShare
 from mocap.errors import InputError
 from mocap.fusion import selection
 from mocap.metrics import facing_from_shoulders, landmark_errors
@@ -265,23 +266,31 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
             one.reset()
         expected.append((one.process(f), one.diagnostics))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
-        got, sent = [], []  # what the child sent: (found, maxima, skin blobs) a record
+        got, sent = [], []  # what the child sent: (camera, found, maxima, skin blobs)
+        finishes = rig.names[:3]  # the cameras whose features the child finds
 
         def seen(collect):
             def collect_seen():
-                records = collect()
-                sent.extend((r.found, len(r.maxima), r.skin_blobs) for r in records.values())
-                return records
+                records, finished = collect()
+                assert finished == finishes
+                sent.extend((r.camera, r.found, len(r.maxima), r.skin_blobs)
+                            for r in records.values())
+                return records, finished
             return collect_seen
 
+        two.start_sequence()
+        two.views.share = FeatureShare(len(rig), count=3, settle=10**9)  # held at 3
         for frames_k, pose in two.track(frames[:9]):
             if len(got) == 0:
                 two.views.segmenter.collect = seen(two.views.segmenter.collect)
             got.append((pose, two.diagnostics))
             assert frames_k is frames[len(got) - 1]
-        # the child did the images' part; the maxima and skin blobs were found here
-        assert sum(found for found, _, _ in sent) >= 40, sent
-        assert all(n == 0 and blobs is None for _, n, blobs in sent), sent
+        # the child did the images' part and the first three cameras' maxima and skin
+        # blobs; the others' were found here
+        assert sum(found for _, found, _, _ in sent) >= 40, sent
+        assert all((blobs is not None) == (cam in finishes and found)
+                   and (n > 0 or cam not in finishes or not found)
+                   for cam, found, n, blobs in sent), sent
         two.reset()
         for _, pose in two.track(frames[9:12]):  # left half way: one set read ahead
             got.append((pose, two.diagnostics))
@@ -306,6 +315,30 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
             assert da.timings.keys() == db.timings.keys()
         segmenter = two.views.segmenter
     assert two.views.segmenter is None and segmenter._proc is None
+
+
+def test_the_features_move_to_the_process_that_waits():
+    """FeatureShare: the child takes the next camera's features while it waits longer
+    for frame sets than they take, gives the last back while the caller waits longer
+    on it than those take, and holds between (each decision over ``settle`` sets)."""
+    costs = [0.002, 0.001, 0.001, 0.003]
+    share = FeatureShare(4, settle=2)
+    share.update(0.010, 0.0, costs)
+    assert share.count == 0  # one frame set is not enough to judge
+    share.update(0.010, 0.0, costs)
+    assert share.count == 1
+    for _ in range(6):  # the child waits 10 ms: it takes the rest, one by one
+        share.update(0.010, 0.0005, costs)
+    assert share.count == 4
+    for _ in range(2):  # the caller waits 2 ms on it: less than the last one's 3 ms
+        share.update(0.0005, 0.002, costs)
+    assert share.count == 4
+    for _ in range(2):  # 4 ms: the last camera's come back
+        share.update(0.0005, 0.004, costs)
+    assert share.count == 3
+    for _ in range(20):  # the caller waits long: all come back, and no further
+        share.update(0.0, 0.05, costs)
+    assert share.count == 0
 
 
 def test_a_frame_of_the_wrong_kind_is_refused_naming_its_camera():

@@ -10,8 +10,9 @@ Three ways, by the engine's settings and how it is called:
   silhouettes on the trunk's hull grid;
 - a sequence (:meth:`ViewAnalysis.segmented`, from :meth:`ViewAnalysis.start_segmenting`
   on): the child segments every view of the next frame set (the floor test, silhouettes
-  and contours: :class:`~mocap.engine.workers.SegmentWorker`) while this process finishes
-  and labels the records of the current one.
+  and contours: :class:`~mocap.engine.workers.SegmentWorker`), and finds the features of
+  as many of them as :class:`~mocap.engine.workers.FeatureShare` gives it, while this
+  process finishes the others' records of the current one and labels them all.
 
 The child process starts with the first frame set, in the form that call needs. One
 frame set at a time, the hull each process sampled waits in
@@ -25,7 +26,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from mocap.engine.workers import SegmentWorker, ViewWorker
+from mocap.engine.workers import FeatureShare, SegmentWorker, ViewWorker
 from mocap.errors import InputError
 from mocap.fusion import hull
 from mocap.model.body import Body
@@ -133,7 +134,7 @@ class ViewAnalysis:
         self.hull_part, self.hull_time = None, 0.0
         if self.segmenter is not None:
             self.restart()
-            self.segmenter.submit(frames)
+            self.submit(frames)
             return self.segmented(None, hints, frames)
         if self._theirs and self.worker is None:
             self.worker = ViewWorker(self.rig, self.body, self._theirs, self._plates,
@@ -176,6 +177,8 @@ class ViewAnalysis:
             self.worker = None
         self.segmenter = SegmentWorker(self.rig, self._plates, self._silhouette_params,
                                        self.floor is not None, self._shadow_views)
+        self.share = FeatureShare(len(self.rig))
+        self._costs: dict[str, float] = {}  # camera -> its features' seconds, last seen
         for cam in self.rig:
             if cam.name not in self.analyzers:
                 self.analyzers[cam.name] = ViewAnalyzer(cam.name, cam.role, None)
@@ -185,21 +188,32 @@ class ViewAnalysis:
         owes a sequence left half way (a frame set read ahead)."""
         self.segmenter.drain()
 
+    def submit(self, frames: dict[str, np.ndarray | None]) -> None:
+        """Hand the segmenting process a frame set, with the features of the cameras
+        :attr:`share` gives it."""
+        self.segmenter.submit(frames, self.rig.names[: self.share.count])
+
     def segmented(self, following: dict[str, np.ndarray | None] | None,
                   hints: dict[str, dict], frames: dict[str, np.ndarray | None]
                   ) -> dict[str, ViewRecord]:
         """:meth:`analyze` with the segmenting process: collect the records of the frame
         set it was handed (``frames``, still the caller's), hand it ``following`` (the
         next frame set, if any, to segment while this one is finished, labelled and
-        fused), and finish and label the records here."""
+        fused), and finish and label the records here. The two processes' waits move
+        cameras' features from one to the other (:class:`FeatureShare`)."""
         seg = self.segmenter
-        records = seg.collect()
+        records, finished = seg.collect()
         self.hull_part, self.hull_time = None, 0.0
         if following is not None:
-            seg.submit(following)
+            self.submit(following)
         for name, rec in records.items():
-            self.analyzers[name].label(self.analyzers[name].features(rec, frames[name]),
-                                       hints.get(name))
+            analyzer = self.analyzers[name]
+            key = "top" if analyzer.role == "top" else "features"
+            if name not in finished:
+                analyzer.features(rec, frames[name])
+            self._costs[name] = rec.timings.get(key, self._costs.get(name, 0.0))
+            analyzer.label(rec, hints.get(name))
+        self.share.update(seg.idle, seg.wait, [self._costs.get(n, 0.0) for n in self.rig.names])
         return {c.name: records[c.name] for c in self.rig if c.name in records}
 
     # --- for the fusion -----------------------------------------------------------

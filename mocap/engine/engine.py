@@ -209,7 +209,7 @@ class Engine:
             return
         views.check_frames(frames)
         views.restart()
-        views.segmenter.submit(frames)
+        views.submit(frames)
         while frames is not None:
             following, refused = next(sets, None), None
             if following is not None:

@@ -11,16 +11,17 @@ records are the same as the in-process analysis gives, bit for bit.
 :class:`SegmentWorker` is the other way to share the work, for a sequence of frame
 sets (:meth:`mocap.engine.engine.Engine.track`): its child runs the images' part of every
 camera's analysis (the floor test, silhouettes, contours) on the next frame set while the
-calling process finishes, labels and fuses this one. (The child also sampled the
-silhouettes on the trunk's grid and found the contours' maxima and skin blobs while
-the fusion was the larger half; since the silhouettes grew the other views' word and
-the fine test, the images' part is, and those moved back: measured in
-docs/design.md, section 6.)
+calling process finishes, labels and fuses this one. Which process finds each
+camera's features (the contour's maxima, the top view's arm-free region, the skin
+blobs) follows the two processes' waits (:class:`FeatureShare`): the one that waits
+for the other takes more. (The child also sampled the silhouettes on the trunk's
+grid while the fusion was the larger half; measured in docs/design.md, section 6.)
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
+import time
 from collections.abc import Mapping, Sequence
 from multiprocessing import shared_memory
 from multiprocessing.connection import wait
@@ -115,24 +116,30 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
     floor = (FloorTest(rig, dict(zip(rig.names, plates, strict=True)), shadow_views=shadow_views)
              if floor_test else None)
     conn.send("ready")
+    idle_from = time.perf_counter()
     try:
         while True:
             msg = conn.recv()
+            idle = time.perf_counter() - idle_from  # waiting for this frame set
             if msg is None:
                 break
+            _, present, finish = msg
             out = {}
-            verdicts = floor({c.name: images[i] if msg[1][i] else None
+            verdicts = floor({c.name: images[i] if present[i] else None
                               for i, c in enumerate(rig)}) if floor is not None else {}
             for i, a in enumerate(analyzers):
-                if not msg[1][i]:
+                if not present[i]:
                     continue
-                # (the contour's maxima and the skin blobs are the caller's: this
-                # process has the images' work, the larger half)
-                rec = a.segment(images[i], verdicts.get(a.camera), features=False)
+                # the maxima and skin blobs of the views ``finish`` names only: the
+                # caller finishes the others (:class:`FeatureShare`)
+                rec = a.segment(images[i], verdicts.get(a.camera), features=finish[i])
                 if rec.mask is not None:  # travels through shared memory
                     masks[i][...], rec.mask = rec.mask, True
+                if rec.core is not None:  # the top view's arm-free region, likewise
+                    masks[len(rig)][...], rec.core = rec.core, True
                 out[a.camera] = rec
-            conn.send(out)
+            conn.send((out, idle))
+            idle_from = time.perf_counter()
     finally:
         del images, masks
         shm_in.close()
@@ -191,15 +198,56 @@ class _ChildWork:
             pass
 
 
+class FeatureShare:
+    """How many cameras' features (:meth:`~mocap.views.analyzer.ViewAnalyzer.features`:
+    the contour's maxima, the top view's arm-free region, the skin blobs) the
+    segmenting process finishes, the first :attr:`count` in the rig's order, so that
+    neither process waits long on the other.
+
+    The two work in step, a frame set apart: a frame set takes as long as the busier
+    one. Each frame set, the child says how long it waited for the set (``idle``) and
+    the caller how long it waited for the child's records (``wait``); only one of the
+    two is more than a moment. Over ``settle`` frame sets, where the child waited
+    longer than the next camera's features take, it takes them (both then wait less);
+    where the caller waited longer than the last camera's features take, they come
+    back. A caller that waits for its frames (live cameras at their own clock) leaves
+    the child waiting too, and hands it every camera's features: the caller's own
+    time a frame set, the engine's latency, is the shorter for it.
+
+    Which process finds a camera's features does not change them (the same code on
+    the same record and image).
+    """
+
+    def __init__(self, cameras: int, count: int = 0, settle: int = 4) -> None:
+        self.cameras, self.count, self.settle = cameras, count, settle
+        self._gaps: list[float] = []
+
+    def update(self, idle: float, wait: float, costs: Sequence[float]) -> None:
+        """One frame set's ``idle`` and ``wait`` (seconds) and each camera's features
+        (seconds, rig order)."""
+        self._gaps.append(idle - wait)
+        if len(self._gaps) < self.settle:
+            return
+        gap = float(np.median(self._gaps))
+        self._gaps = []
+        if self.count < self.cameras and gap > costs[self.count]:
+            self.count += 1
+        elif self.count > 0 and gap < -costs[self.count - 1]:
+            self.count -= 1
+
+
 class SegmentWorker(_ChildWork):
     """The images' half of :meth:`~mocap.views.analyzer.ViewAnalyzer.segment` of every
     camera of ``rig`` in a child process, one frame set ahead of the caller: the other
-    views' word on the darker pixels (``floor_test``), each silhouette and its contour.
-    The caller finishes each record (:meth:`~mocap.views.analyzer.ViewAnalyzer.features`,
-    then ``label``) while the child segments the next set.
+    views' word on the darker pixels (``floor_test``), each silhouette and its contour,
+    and the features of the cameras the caller asks for. The caller finishes the other
+    records (:meth:`~mocap.views.analyzer.ViewAnalyzer.features`), then labels every
+    record (``label``) while the child segments the next set.
 
     :meth:`submit` a frame set, then :meth:`collect` its records (silhouettes copied
-    out), in the order submitted.
+    out), in the order submitted; :attr:`idle` is how long the child waited for the
+    frame set last collected, :attr:`wait` how long :meth:`collect` waited for it
+    (seconds).
     """
 
     def __init__(self, rig: Rig, plates: Mapping[str, np.ndarray],
@@ -210,42 +258,49 @@ class SegmentWorker(_ChildWork):
         self._start(_segment_child, (
             rig.to_dict(), [np.asarray(plates[c]) for c in self.names], params,
             self._in.name, self._out.name, self.layout, floor_test, shadow_views))
-        self._pending = 0  # frame sets handed over, their records not yet collected
+        self._pending: list[list[str]] = []  # per frame set handed over: its finished views
+        self.idle = self.wait = 0.0
 
-    def submit(self, frames: Mapping[str, np.ndarray | None]) -> None:
-        """Hand over one frame set (copied: the caller may reuse the images)."""
+    def submit(self, frames: Mapping[str, np.ndarray | None],
+               finish: Sequence[str] = ()) -> None:
+        """Hand over one frame set (copied: the caller may reuse the images);
+        ``finish``: the cameras whose features the child finds too."""
         present = []
         for i, name in enumerate(self.names):
             img = frames.get(name)
             present.append(img is not None)
             if img is not None:
                 self._images[i][...] = img
-        self._conn.send(("segment", present))
-        self._pending += 1
+        self._conn.send(("segment", present, [n in finish for n in self.names]))
+        self._pending.append(list(finish))
 
-    def collect(self) -> dict[str, ViewRecord]:
-        """The segment records of the frame set submitted first (without their maxima
-        and skin blobs, unlabelled)."""
+    def collect(self) -> tuple[dict[str, ViewRecord], list[str]]:
+        """The segment records of the frame set submitted first (unlabelled; the
+        maxima and skin blobs only of the cameras it was to finish), and those
+        cameras."""
         if not self._pending:
             raise RuntimeError("SegmentWorker: no frame set was submitted to collect")
-        self._pending -= 1
-        out = _receive(self._conn, self._proc)
+        finished = self._pending.pop(0)
+        t0 = time.perf_counter()
+        out, self.idle = _receive(self._conn, self._proc)
+        self.wait = time.perf_counter() - t0
         for name, rec in out.items():
             if rec.mask is True:
                 rec.mask = self._masks[self.names.index(name)].copy()
-        return out
+            if rec.core is True:
+                rec.core = self._masks[-1].copy()
+        return out, finished
 
     def drain(self) -> None:
         """Drop every unread answer (a sequence abandoned half way)."""
         while self._pending:
-            self._pending -= 1
+            self._pending.pop(0)
             _receive(self._conn, self._proc)
 
     def close(self) -> None:
         if self._proc is not None and self._proc.is_alive():
             self.drain()  # else the child may wait to send an answer nobody reads
         super().close()
-
 
 
 def _spawn(target, args):
