@@ -157,6 +157,9 @@ class FacingTrack:
         self.angles = np.arange(0.0, 360.0, p.step)
         self.rates = np.arange(-p.max_rate, p.max_rate + 1e-9, p.rate_step)
         self.shifts = np.rint(self.rates / p.step).astype(int)
+        # predict's gather: row i of column j is row i - shifts[j] (np.roll's)
+        self._rolled = ((np.arange(len(self.angles))[:, None] - self.shifts[None, :])
+                        % len(self.angles), np.arange(len(self.rates))[None, :])
         half = int(np.ceil(3 * p.spread / p.step))
         k = np.arange(-half, half + 1) * p.step
         g = np.exp(-0.5 * (k / p.spread) ** 2)
@@ -193,8 +196,7 @@ class FacingTrack:
     def predict(self) -> None:
         """One frame on: each direction turns at its rate, spreads, and its rate
         drifts."""
-        b = self.belief
-        moved = np.column_stack([np.roll(b[:, j], s) for j, s in enumerate(self.shifts)])
+        moved = self.belief[self._rolled]
         spread = np.fft.irfft(np.fft.rfft(moved, axis=0) * self._kernel_f[:, None],
                               n=len(self.angles), axis=0)
         self.belief = _normalised(np.clip(spread, 0.0, None) @ self._rate_move)
