@@ -43,3 +43,33 @@ def test_the_picture_process_draws_what_the_loop_would(tmp_path):
     while cap.read()[0]:
         n += 1
     assert n == 3
+
+
+def test_a_picture_that_gives_way_keeps_the_video_in_time(tmp_path):
+    """give_way: frames handed over while the child still draws are not drawn; the
+    video shows the picture before in their place, so it has one frame a submit."""
+    world = World(body=Body.default())
+    try:
+        states = []
+        for _ in range(20):
+            world.step_frame(None)
+            states.append(world.state())
+    finally:
+        world.close()
+    views = {"h0": np.full((480, 640, 3), 90, np.uint8)}
+    tiles = strip_tiles(views, {}, 320)
+    video = tmp_path / "v.mp4"
+    with PictureProcess((320, 180), video=video, fps=15, give_way=True) as pictures:
+        for s in states:  # back to back: each takes the child milliseconds to draw
+            pictures.submit(s, tiles, ["t"], None)
+    frames, last, _ = pictures.result
+    assert pictures.repeated >= 1
+    assert frames + pictures.repeated == 20
+    here = SceneRenderer(size=(320, 180))
+    drawn = [compose(here, s, camera_strip(views, {}, 320), ["t"], None) for s in states]
+    assert any(np.array_equal(last, d) for d in drawn)
+    cap = cv2.VideoCapture(str(video))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == 20

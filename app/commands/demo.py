@@ -139,9 +139,10 @@ def run(args) -> int:
     stager = ShotStager(strikes(args.program, body, n_frames / rig.fps))
     world = World(config, body, hooks=[stager])
     # the picture and the video are made in their own process, one frame behind the
-    # loop (a window needs them here)
+    # loop (a window needs them here); against the clock the picture gives way: a frame
+    # the process is still busy for is shown as the one before (pictures_repeated)
     picture = None if args.window or args.picture_here else PictureProcess(
-        (w, h), video=out / "demo.mp4", fps=rig.fps)
+        (w, h), video=out / "demo.mp4", fps=rig.fps, give_way=not args.offline)
     renderer = SceneRenderer(size=(w, h)) if picture is None else None
     window = None
     poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo",
@@ -200,6 +201,7 @@ def run(args) -> int:
         "events": log.events,
         "ball_speeds": [round(float(np.linalg.norm(k["ball_velocity"])), 2) for k in log.kicks],
         "lost_frames": log.lost,
+        "pictures_repeated": picture.repeated if picture is not None else 0,
         "engine_error": score(log.poses, log.truths),
         "outputs": {k: str(out / f) for k, f in (("video", "demo.mp4"), ("picture", "demo.png"),
                                                    ("poses", "demo_poses.jsonl"))},
@@ -216,6 +218,9 @@ def _print(s: dict) -> None:
           f"budget {s['budget_ms']} ms)")
     print("  stages (ms, mean / p95): " + ", ".join(
         f"{k} {v:.1f} / {s['stages_ms_p95'][k]:.1f}" for k, v in s["stages_ms"].items()))
+    if s["pictures_repeated"]:
+        print(f"  the picture gave way to the engine: {s['pictures_repeated']} frames "
+              "shown as the one before")
     print(f"  kicks: {len(s['kicks'])}   goals: {s['goals']}   (balls laid: {s['balls_laid']})")
     for k in s["shots"]:
         where = f" ({k['foot_point']})" if "foot_point" in k else ""

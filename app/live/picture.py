@@ -11,6 +11,11 @@ The loop waits only when the child is still drawing k-1 (a pipe
 holds one frame), so a picture that takes too long still shows as frame time, never as
 an unbounded queue. The pictures are the ones :class:`app.live.session.Session` draws
 in-process, pixel for pixel.
+
+With ``give_way`` the loop never waits for the picture: a frame handed over while the
+child still draws the one before is not drawn, and the video shows the picture before
+it once more in its place (the video keeps the loop's time). On a machine too slow for
+both, the cores go to the engine and the physics, and the picture is what gives.
 """
 
 from __future__ import annotations
@@ -55,7 +60,7 @@ def compose(renderer, state, strip: np.ndarray, lines: list[str],
     return np.vstack([pic, strip]) if strip is not None else pic
 
 
-def _child(conn, size, video, fps, lp_threads) -> None:
+def _child(conn, size, video, fps, lp_threads, give_way) -> None:
     import os
 
     if lp_threads is not None:  # Mesa llvmpipe's render threads in this process
@@ -72,9 +77,13 @@ def _child(conn, size, video, fps, lp_threads) -> None:
     try:
         while True:
             msg = conn.recv()
-            if msg is None:
+            repeat = msg[-1]  # frames not drawn since the last: the last picture again
+            if writer is not None:
+                for _ in range(repeat):
+                    writer.write(last)
+            if msg[0] is None:
                 break
-            state, tiles, lines, banner_text, score = msg
+            state, tiles, lines, banner_text, score, _ = msg
             strip = draw_strip(tiles, size[0]) if tiles else None
             pic = compose(renderer, state, strip, lines, banner_text)
             if video is not None:
@@ -86,6 +95,8 @@ def _child(conn, size, video, fps, lp_threads) -> None:
             last = pic
             if score is not None and score > best_score:
                 best, best_score = pic, score
+            if give_way:
+                conn.send("drawn")
         conn.send((frames, last, best))
     finally:
         if writer is not None:
@@ -102,19 +113,26 @@ class PictureProcess:
         fps: the video's frame rate.
         lp_threads: Mesa llvmpipe's threads in the child (0: rasterise on the child's
             own thread, leaving the other core to the loop; None: Mesa's default).
+        give_way: never wait for the child: a frame submitted while it still draws
+            the one before is not drawn (:attr:`repeated` counts them; the video
+            shows the picture before again).
 
     ``submit`` one frame at a time; ``close`` waits for the last picture and returns
     (frames drawn, the last picture, the best picture).
     """
 
     def __init__(self, size=(640, 360), video: str | None = None, fps: float = 15.0,
-                 lp_threads: int | None = 0) -> None:
+                 lp_threads: int | None = 0, give_way: bool = False) -> None:
         self.size = (int(size[0]), int(size[1]))
+        self.give_way = give_way
+        self.repeated = 0  # frames submitted and not drawn (give_way)
+        self._drawing = False  # a frame handed over, its "drawn" not yet read
+        self._owed = 0  # frames not drawn since the last handed over
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_child, daemon=True, name="kickcap-picture",
                                  args=(child, self.size, None if video is None else str(video),
-                                       float(fps), lp_threads))
+                                       float(fps), lp_threads, give_way))
         self._proc.start()
         child.close()
         if not self._conn.poll(60) or self._conn.recv() != "ready":
@@ -127,13 +145,24 @@ class PictureProcess:
         """Hand over frame k (returns once the child has taken it: when it is done
         with frame k-1): the world's state, the camera strip's
         :func:`~app.live.session.strip_tiles` (drawn there), the HUD's lines and
-        banner. ``score``: the frame with the highest is kept as the best."""
-        self._conn.send((state, tiles, lines, banner_text, score))
+        banner. ``score``: the frame with the highest is kept as the best. With
+        ``give_way``, returns at once, and the frame is not drawn if the child is
+        still drawing the one before."""
+        if self.give_way and self._drawing:
+            if not self._conn.poll():
+                self.repeated += 1
+                self._owed += 1
+                return
+            self._conn.recv()  # "drawn"
+        self._conn.send((state, tiles, lines, banner_text, score, self._owed))
+        self._owed, self._drawing = 0, self.give_way
 
     def close(self) -> tuple[int, np.ndarray | None, np.ndarray | None]:
         if self.result is None:
             try:
-                self._conn.send(None)
+                if self._drawing:
+                    self._conn.recv()  # "drawn"
+                self._conn.send((None, self._owed))
                 frames, last, best = self._conn.recv()
             except (EOFError, BrokenPipeError, OSError):
                 frames, last, best = 0, None, None
