@@ -19,6 +19,10 @@ def test_short_demo_writes_its_outputs(tmp_path, capsys):
         assert key in summary
     assert set(summary["stages_ms"]) == {"capture", "engine", "physics", "render", "outputs"}
     assert summary["engine_error"]["head"]["median_mm"] < 50
+    cpu = summary["cpu"]  # the engine's and the picture's processes are children
+    assert cpu["child_processes"] > 0 and cpu["loop_process"] > 0
+    assert abs(cpu["cores"] - cpu["loop_process"] - cpu["child_processes"]) <= 0.011
+    assert summary["pictures_repeated"] == 0  # offline: every frame drawn
     cap = cv2.VideoCapture(str(out / "demo.mp4"))
     n = 0
     while cap.read()[0]:

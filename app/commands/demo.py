@@ -98,6 +98,7 @@ def strikes(program: str, body, seconds: float) -> list:
 def run(args) -> int:
     import cv2
 
+    from app.live.cpu import CpuUse
     from app.live.loop import Loop, ManualClock, RealClock
     from app.live.picture import PictureProcess
     from app.live.session import Session, VideoSink
@@ -172,9 +173,12 @@ def run(args) -> int:
     session = Session(loop_factory, studio, engine, world, renderer,
                       truth=lambda: studio.truth, sinks=[sink], fps=rig.fps, picture=picture,
                       ahead=args.ahead and processes == 2)
+    cpu = CpuUse()
     try:
+        cpu.start()
         stats = session.run(frames=n_frames,
                             until=(lambda: window.closed) if window is not None else None)
+        cpu_use = cpu.stop()
     finally:
         session.close_picture()
         studio.close()
@@ -192,6 +196,7 @@ def run(args) -> int:
     summary = {
         **stats.summary(),
         "budget_ms": round(1000 / rig.fps, 1),
+        "cpu": cpu_use,
         "seconds": args.seconds,
         "program": args.program,
         "kicks": log.kicks,
@@ -218,6 +223,9 @@ def _print(s: dict) -> None:
           f"budget {s['budget_ms']} ms)")
     print("  stages (ms, mean / p95): " + ", ".join(
         f"{k} {v:.1f} / {s['stages_ms_p95'][k]:.1f}" for k, v in s["stages_ms"].items()))
+    c = s["cpu"]
+    print(f"  cpu: {c['cores']:.2f} of {c['available']} cores over the loop's {c['seconds']:.1f} s "
+          f"(this process {c['loop_process']:.2f}, its children {c['child_processes']:.2f})")
     if s["pictures_repeated"]:
         print(f"  the picture gave way to the engine: {s['pictures_repeated']} frames "
               "shown as the one before")
