@@ -253,11 +253,14 @@ def test_engine_with_an_analysis_process_gives_the_same_poses():
     assert two.views.worker is None and worker._proc is None
 
 
-def test_a_sequence_segmented_ahead_gives_the_same_poses():
+@pytest.mark.parametrize("share", [3, 6])
+def test_a_sequence_segmented_ahead_gives_the_same_poses(share):
     """Engine.track with the analysis process segments every view of the next frame set
     while it fuses this one: the same poses and records as process() frame by frame
-    (a missing camera and a reset included); a sequence left half way and a bad frame
-    set spoil nothing before them, and process() goes on with the same process."""
+    (a missing camera and a reset included), with the child finding the features of
+    the first ``share`` cameras (6: the top view's arm-free region too); a sequence left
+    half way and a bad frame set spoil nothing before them, and process() goes on with
+    the same process."""
     rig, body, bgs, frames = kick_frames(16)
     one = Engine(rig, body, bgs, EngineParams(processes=1))
     expected = []
@@ -267,7 +270,7 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
         expected.append((one.process(f), one.diagnostics))
     with Engine(rig, body, bgs, EngineParams(processes=2)) as two:
         got, sent = [], []  # what the child sent: (camera, found, maxima, skin blobs)
-        finishes = rig.names[:3]  # the cameras whose features the child finds
+        finishes = rig.names[:share]  # the cameras whose features the child finds
 
         def seen(collect):
             def collect_seen():
@@ -279,14 +282,14 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
             return collect_seen
 
         two.start_sequence()
-        two.views.share = FeatureShare(len(rig), count=3, settle=10**9)  # held at 3
+        two.views.share = FeatureShare(len(rig), count=share, settle=10**9)  # held
         for frames_k, pose in two.track(frames[:9]):
             if len(got) == 0:
                 two.views.segmenter.collect = seen(two.views.segmenter.collect)
             got.append((pose, two.diagnostics))
             assert frames_k is frames[len(got) - 1]
-        # the child did the images' part and the first three cameras' maxima and skin
-        # blobs; the others' were found here
+        # the child did the images' part and the first cameras' maxima and skin blobs;
+        # the others' were found here
         assert sum(found for _, found, _, _ in sent) >= 40, sent
         assert all((blobs is not None) == (cam in finishes and found)
                    and (n > 0 or cam not in finishes or not found)
@@ -311,6 +314,8 @@ def test_a_sequence_segmented_ahead_gives_the_same_poses():
                 np.testing.assert_array_equal(ra.mask, rb.mask)
                 assert ra.features.keys() == rb.features.keys()
                 np.testing.assert_array_equal(ra.colour_hands, rb.colour_hands)
+                for attr in ("core", "core_centroid", "axis"):  # the top view's
+                    np.testing.assert_array_equal(getattr(ra, attr), getattr(rb, attr))
                 assert rb.skin_blobs is None
             assert da.timings.keys() == db.timings.keys()
         segmenter = two.views.segmenter
