@@ -148,14 +148,27 @@ class PictureProcess:
         banner. ``score``: the frame with the highest is kept as the best. With
         ``give_way``, returns at once, and the frame is not drawn if the child is
         still drawing the one before."""
-        if self.give_way and self._drawing:
-            if not self._conn.poll():
-                self.repeated += 1
-                self._owed += 1
-                return
-            self._conn.recv()  # "drawn"
+        if not self.ready():
+            self.skip()
+            return
         self._conn.send((state, tiles, lines, banner_text, score, self._owed))
         self._owed, self._drawing = 0, self.give_way
+
+    def ready(self) -> bool:
+        """Whether a frame submitted now is drawn (always, without ``give_way``): the
+        caller may then skip making a frame that would not be (:meth:`skip`)."""
+        if not (self.give_way and self._drawing):
+            return True
+        if not self._conn.poll():
+            return False
+        self._conn.recv()  # "drawn"
+        self._drawing = False
+        return True
+
+    def skip(self) -> None:
+        """A frame not drawn: the video shows the one before again in its place."""
+        self.repeated += 1
+        self._owed += 1
 
     def close(self) -> tuple[int, np.ndarray | None, np.ndarray | None]:
         if self.result is None:

@@ -216,6 +216,9 @@ class Session:
             return
         if state.pose is None and self._ahead is not None:
             return
+        if self.picture is not None and not self.picture.ready():
+            self.picture.skip()  # still drawing the one before: the picture gives way
+            return
         world = self.world.state()
         status = ({n: self.monitor.status(n) for n in state.frames}
                   if self.monitor is not None else
