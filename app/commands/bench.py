@@ -5,7 +5,8 @@ frame set goes through the whole engine, twice: as a sequence (``engine_ms``, wh
 ``kickcap track`` gets: :meth:`~mocap.engine.engine.Engine.track` segments the next frame set
 in the analysis process while this one is fused) and one frame set at a time
 (``process_ms``: the latency, what the live loop gets). Per-stage times come from the
-engine's own diagnostics in the sequence (summed over views, wherever they ran). The
+engine's own diagnostics in the sequence (summed over views, wherever they ran;
+``floor_test`` is the other views' word on darker pixels, once a frame set). The
 floor is the cost of merely reading the six frames: one ``cv2.absdiff`` of each view
 against its background, timed in the same loops.
 """
@@ -20,7 +21,7 @@ import numpy as np
 from mocap.engine import LIMB_METHODS, Engine, EngineParams
 from mocap.model import Body, Rig
 
-STAGES = ("silhouette", "contour", "features", "top", "fusion", "limbs")
+STAGES = ("floor_test", "silhouette", "contour", "features", "top", "fusion", "limbs")
 
 
 def register(sub) -> None:

@@ -26,7 +26,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from mocap.engine.workers import FeatureShare, SegmentWorker, ViewWorker
+from mocap.engine.workers import FeatureShare, SegmentWorker, ViewWorker, spread_time
 from mocap.errors import InputError
 from mocap.fusion import hull
 from mocap.model.body import Body
@@ -139,7 +139,9 @@ class ViewAnalysis:
         if self._theirs and self.worker is None:
             self.worker = ViewWorker(self.rig, self.body, self._theirs, self._plates,
                                      self._silhouette_params)
+        t0 = time.perf_counter()
         verdicts = self.floor(frames) if self.floor is not None else {}
+        t_floor = time.perf_counter() - t0
         if self.worker is not None:
             self.worker.submit(frames, hints, grid, verdicts)
         todo = [(c.name, frames.get(c.name)) for c in self.rig
@@ -151,6 +153,8 @@ class ViewAnalysis:
 
         out = dict(map(one, todo)) if self._pool is None else dict(self._pool.map(one, todo))
         if self.worker is None:
+            if self.floor is not None:
+                spread_time(out, "floor_test", t_floor)
             return out
         part = None
         if grid is not None:
@@ -160,6 +164,8 @@ class ViewAnalysis:
             self.hull_time = time.perf_counter() - t0
         theirs, their_part = self.worker.collect()
         out.update(theirs)
+        if self.floor is not None:
+            spread_time(out, "floor_test", t_floor)
         if part is not None and their_part is not None:
             self.hull_part = (grid[0], {n: out[n].mask for n in part[0] + their_part[0]},
                               part[1] + their_part[1])

@@ -125,8 +125,10 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
                 break
             _, present, finish = msg
             out = {}
+            t0 = time.perf_counter()
             verdicts = floor({c.name: images[i] if present[i] else None
                               for i, c in enumerate(rig)}) if floor is not None else {}
+            t_floor = time.perf_counter() - t0
             for i, a in enumerate(analyzers):
                 if not present[i]:
                     continue
@@ -138,6 +140,8 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
                 if rec.core is not None:  # the top view's arm-free region, likewise
                     masks[len(rig)][...], rec.core = rec.core, True
                 out[a.camera] = rec
+            if floor is not None:
+                spread_time(out, "floor_test", t_floor)
             conn.send((out, idle))
             idle_from = time.perf_counter()
     finally:
@@ -145,6 +149,13 @@ def _segment_child(conn, rig_dict, plates, params, in_name, out_name, layout,
         shm_in.close()
         shm_out.close()
         conn.close()
+
+
+def spread_time(records: Mapping[str, ViewRecord], stage: str, seconds: float) -> None:
+    """``seconds`` of a stage that served every record of a frame set (the floor
+    test), shared equally into their timings: the diagnostics add them up again."""
+    for rec in records.values():
+        rec.timings[stage] = seconds / len(records)
 
 
 class _ChildWork:
