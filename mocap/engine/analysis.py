@@ -152,23 +152,20 @@ class ViewAnalysis:
             return name, self.analyzers[name].analyze(img, hints.get(name), verdicts.get(name))
 
         out = dict(map(one, todo)) if self._pool is None else dict(self._pool.map(one, todo))
-        if self.worker is None:
-            if self.floor is not None:
-                spread_time(out, "floor_test", t_floor)
-            return out
-        part = None
-        if grid is not None:
-            t0 = time.perf_counter()
-            part = hull.trunk_share(self.rig, {n: r.mask for n, r in out.items() if r.found},
-                                    grid)
-            self.hull_time = time.perf_counter() - t0
-        theirs, their_part = self.worker.collect()
-        out.update(theirs)
+        if self.worker is not None:
+            part = None
+            if grid is not None:
+                t0 = time.perf_counter()
+                part = hull.trunk_share(self.rig,
+                                        {n: r.mask for n, r in out.items() if r.found}, grid)
+                self.hull_time = time.perf_counter() - t0
+            theirs, their_part = self.worker.collect()
+            out.update(theirs)
+            if part is not None and their_part is not None:
+                self.hull_part = (grid[0], {n: out[n].mask for n in part[0] + their_part[0]},
+                                  part[1] + their_part[1])
         if self.floor is not None:
             spread_time(out, "floor_test", t_floor)
-        if part is not None and their_part is not None:
-            self.hull_part = (grid[0], {n: out[n].mask for n in part[0] + their_part[0]},
-                              part[1] + their_part[1])
         return {c.name: out[c.name] for c in self.rig if c.name in out}
 
     # --- a sequence ---------------------------------------------------------------
@@ -214,10 +211,10 @@ class ViewAnalysis:
             self.submit(following)
         for name, rec in records.items():
             analyzer = self.analyzers[name]
-            key = "top" if analyzer.role == "top" else "features"
             if name not in finished:
                 analyzer.features(rec, frames[name])
-            self._costs[name] = rec.timings.get(key, self._costs.get(name, 0.0))
+            self._costs[name] = rec.timings.get(analyzer.features_stage,
+                                                self._costs.get(name, 0.0))
             analyzer.label(rec, hints.get(name))
         self.share.update(seg.idle, seg.wait, [self._costs.get(n, 0.0) for n in self.rig.names])
         return {c.name: records[c.name] for c in self.rig if c.name in records}

@@ -236,8 +236,14 @@ class ViewAnalyzer:
         # skin-coloured blobs: a hand off the contour (in front of the body) shows by its
         # colour; a forearm's blob tells its hand end from its elbow end
         rec.skin_blobs = skin_blobs(skin_mask(image, mask, box, self.skin), self.skin, box)
-        rec.timings["top" if self.role == "top" else "features"] = time.perf_counter() - t0
+        rec.timings[self.features_stage] = time.perf_counter() - t0
         return rec
+
+    @property
+    def features_stage(self) -> str:
+        """The timing :meth:`features` records: ``"top"`` for a top camera, else
+        ``"features"``."""
+        return "top" if self.role == "top" else "features"
 
     def label(self, rec: ViewRecord, hints: dict[str, np.ndarray] | None = None) -> ViewRecord:
         """Finish a :meth:`segment` record: label the maxima as features (by the hints,
