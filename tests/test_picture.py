@@ -1,8 +1,11 @@
 """The session's picture in its own process: the same pixels as in the loop's process,
 the best picture kept, and the video written."""
 
+import os
+
 import cv2
 import numpy as np
+import psutil
 
 from app.live.picture import PictureProcess, compose
 from app.live.session import camera_strip, strip_tiles
@@ -59,7 +62,10 @@ def test_a_picture_that_gives_way_keeps_the_video_in_time(tmp_path):
     views = {"h0": np.full((480, 640, 3), 90, np.uint8)}
     tiles = strip_tiles(views, {}, 320)
     video = tmp_path / "v.mp4"
-    with PictureProcess((320, 180), video=video, fps=15, give_way=True) as pictures:
+    with PictureProcess((320, 180), video=video, fps=15, give_way=True,
+                        niceness=5) as pictures:
+        # the child asked for less of the CPU than this process has
+        assert psutil.Process(pictures._proc.pid).nice() == min(os.nice(0) + 5, 19)
         for s in states:  # back to back: each takes the child milliseconds to draw
             pictures.submit(s, tiles, ["t"], None)
     frames, last, _ = pictures.result

@@ -143,7 +143,8 @@ def run(args) -> int:
     # loop (a window needs them here); against the clock the picture gives way: a frame
     # the process is still busy for is shown as the one before (pictures_repeated)
     picture = None if args.window or args.picture_here else PictureProcess(
-        (w, h), video=out / "demo.mp4", fps=rig.fps, give_way=not args.offline)
+        (w, h), video=out / "demo.mp4", fps=rig.fps, give_way=not args.offline,
+        niceness=0 if args.offline else 19)  # live: the engine's cores first
     renderer = SceneRenderer(size=(w, h)) if picture is None else None
     window = None
     poses_out = PoseWriter(out / "demo_poses.jsonl", fps=rig.fps, source="kickcap demo",

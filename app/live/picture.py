@@ -16,6 +16,10 @@ With ``give_way`` the loop never waits for the picture: a frame handed over whil
 child still draws the one before is not drawn, and the video shows the picture before
 it once more in its place (the video keeps the loop's time). On a machine too slow for
 both, the cores go to the engine and the physics, and the picture is what gives.
+With ``niceness`` (``kickcap demo``: 19, the least priority) the child asks the
+operating system for less of the CPU: it draws in whatever time the loop and the
+engine leave, so on a machine with no time to spare it does not take the engine's
+share and then give way (measured in README.md, "Where the work runs").
 """
 
 from __future__ import annotations
@@ -60,9 +64,11 @@ def compose(renderer, state, strip: np.ndarray, lines: list[str],
     return np.vstack([pic, strip]) if strip is not None else pic
 
 
-def _child(conn, size, video, fps, lp_threads, give_way) -> None:
+def _child(conn, size, video, fps, lp_threads, give_way, niceness) -> None:
     import os
 
+    if niceness and hasattr(os, "nice"):  # (Unix; elsewhere the child keeps its share)
+        os.nice(niceness)
     if lp_threads is not None:  # Mesa llvmpipe's render threads in this process
         os.environ["LP_NUM_THREADS"] = str(lp_threads)
     import cv2
@@ -116,13 +122,16 @@ class PictureProcess:
         give_way: never wait for the child: a frame submitted while it still draws
             the one before is not drawn (:attr:`repeated` counts them; the video
             shows the picture before again).
+        niceness: how much lower the child's CPU priority is than the loop's (Unix
+            nice, 0-19; 0: the same), so that the engine's processes come first.
 
     ``submit`` one frame at a time; ``close`` waits for the last picture and returns
     (frames drawn, the last picture, the best picture).
     """
 
     def __init__(self, size=(640, 360), video: str | None = None, fps: float = 15.0,
-                 lp_threads: int | None = 0, give_way: bool = False) -> None:
+                 lp_threads: int | None = 0, give_way: bool = False,
+                 niceness: int = 0) -> None:
         self.size = (int(size[0]), int(size[1]))
         self.give_way = give_way
         self.repeated = 0  # frames submitted and not drawn (give_way)
@@ -132,7 +141,7 @@ class PictureProcess:
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_child, daemon=True, name="kickcap-picture",
                                  args=(child, self.size, None if video is None else str(video),
-                                       float(fps), lp_threads, give_way))
+                                       float(fps), lp_threads, give_way, int(niceness)))
         self._proc.start()
         child.close()
         if not self._conn.poll(60) or self._conn.recv() != "ready":
