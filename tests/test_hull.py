@@ -487,3 +487,30 @@ def test_the_chests_widths_turn_less_with_arms_swung_as_in_a_walk(rig):
     plain = hull.find_trunk(rig, rig.names, silhouettes(rig, [torso] + arms), centre,
                             radius=0.39)
     assert plain.chest_across is None
+
+
+def test_a_raised_hand_is_narrower_than_a_head_and_the_head_is_found_beside_it(rig):
+    """A head (an ellipsoid 16 x 20 cm across, 23 cm tall) on a chest, a forearm
+    raised beside it to 25 cm above its top: 10 cm under the hand's tip the hull is
+    a wrist's width, under the head's top a head's; the head-wide region's top is the
+    head's, found from a trunk that expects it 10 cm off."""
+    from mocap.fusion import trunk
+
+    eye = np.eye(3)
+    head_c, head_r = np.array([0.0, 0.0, 1.585]), np.array([0.08, 0.10, 0.115])
+    chest = ellipsoid_points((0.0, 0.0, 1.25), eye, (0.2, 0.12, 0.25))
+    head = ellipsoid_points(head_c, eye, head_r)
+    arm = ellipsoid_points((0.28, 0.0, 1.65), eye, (0.04, 0.035, 0.3))
+    masks = silhouettes(rig, [chest, head, arm])
+    names = rig.names
+    head_top = head_c + [0.0, 0.0, head_r[2]]
+    hand_tip = np.array([0.28, 0.0, 1.95])
+    least = 0.25 * 0.23**2
+    assert trunk.head_section(rig, names, masks, head_top) > 2 * least
+    assert trunk.head_section(rig, names, masks, hand_tip) < least
+    assert trunk.head_section(rig, names, masks, hand_tip + [0.0, 0.0, 0.2]) == 0.0
+    top = trunk.wide_head(rig, names, masks, head_top + [0.1, 0.0, 0.05], 0.3, least)
+    assert top is not None
+    assert np.linalg.norm(top - head_top) < 0.03
+    # nothing head-wide near where the trunk expects it: no head
+    assert trunk.wide_head(rig, names, masks, np.array([1.5, 1.5, 1.0]), 0.1, least) is None

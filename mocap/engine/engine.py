@@ -338,6 +338,27 @@ class Engine:
             self.reset()
             diag.swapped.append("facing")
 
+    def _check_head_width(self, found, records, fit, pos, conf, diag: Diagnostics) -> None:
+        """A head top on a section narrower than a head's is a raised hand or nothing:
+        of the hull's head-wide tops near where the trunk expects the head, the one
+        nearest the rejected top is the head, where it is nearer that expectation than
+        the rejected one (a kick's leg raised beside the head is as wide as a head;
+        ``EngineParams.head_width``)."""
+        body, prm = self.body, self.params
+        masks = [records[n].mask for n in found]
+        misses = hull.misses_allowed(len(found), prm.hull_miss_share)
+        least = prm.head_width * body.head_size ** 2
+        if trunk.head_section(self.rig, found, masks, pos[JI["head"]], misses=misses) >= least:
+            return
+        expected, radius = trunk.head_reach(body, None, fit, prm.head_radius)
+        top = trunk.wide_head(self.rig, found, masks, expected, radius, least,
+                              near=pos[JI["head"]], misses=misses)
+        if top is not None and np.linalg.norm(top - expected) < \
+                np.linalg.norm(pos[JI["head"]] - expected):
+            pos[JI["head"]], conf[JI["head"]] = top, 0.6
+            diag.views["head"] = ["hull"]
+            diag.head_widened = True
+
     def _fuse(self, diag: Diagnostics) -> tuple[np.ndarray, np.ndarray]:
         rig, body, prm = self.rig, self.body, self.params
         records = diag.records
@@ -437,6 +458,9 @@ class Engine:
             if r is not None:  # (three views or more: more than found it before)
                 put("head", r, 0.8)
                 diag.head_above_hull = True
+        if trunk_fit is not None and prm.head_width > 0 and not diag.head_above_hull and \
+                np.all(np.isfinite(pos[JI["head"]])):
+            self._check_head_width(found, records, trunk_fit, pos, conf, diag)
         head = pos[JI["head"]]
         if np.all(np.isfinite(mid_hip)):
             if diag.head_above_hull:  # (the hull's axis is the hips' alone)

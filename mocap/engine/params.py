@@ -147,6 +147,16 @@ class EngineParams:
             lost its top, a shirt before a wall of its colour), and the trunk lies
             on the line from the hull's centre to it
             (:func:`mocap.fusion.trunk.trunk_to_head`); 0: never.
+        head_width: a head top found where the hull's section 10 cm under it is
+            narrower than ``head_width`` times the body's ``head_size`` squared (a
+            raised hand or forearm the views labelled the head, or a point above the
+            hull) is replaced by the nearest to it of the hull's tops of sections
+            that wide within ``head_radius`` of where the trunk expects the head,
+            where that one is nearer the expectation than the head found
+            (:func:`mocap.fusion.trunk.head_section`,
+            :func:`mocap.fusion.trunk.wide_head`); 0 (the default): never. Measured
+            at 0.25 and not kept: it took the head off where a shirt and skin of the
+            wall's colour had cut it out of the hull (docs/design.md, section 6).
         velocity_damping: the priors of the next frame are the positions moved by
             this share of their last step (constant velocity, damped).
         foot_search_below: height (m) under which a view that lost a foot's label
@@ -316,6 +326,7 @@ class EngineParams:
     head_gap: float = 0.15
     head_lost_views: int = 2
     head_lost_drop: float = 0.25
+    head_width: float = 0.0
     hands_side_slope: float = 0.5
     hands_crossed: float = 0.3
     toe_facing_frames: int = 15

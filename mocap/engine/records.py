@@ -37,6 +37,8 @@ class Diagnostics:
             started again (:attr:`~mocap.engine.params.EngineParams.facing_flip_frames`).
         head_above_hull: the head was found above a hull that lost its top, and the
             trunk went up to it (:func:`mocap.fusion.trunk.head_above_hull`).
+        head_widened: the head found was on a section narrower than a head's and was
+            replaced by the hull's head-wide top (``EngineParams.head_width``).
         skin_believed: the views whose skin blobs the hands used this frame
             (:class:`mocap.fusion.hands.SkinTrust`); None: every view's.
     """
@@ -50,6 +52,7 @@ class Diagnostics:
     lost: bool = False
     swapped: list[str] = field(default_factory=list)
     head_above_hull: bool = False
+    head_widened: bool = False
     skin_believed: tuple[str, ...] | None = None
     ik: np.ndarray = field(default_factory=lambda: np.full((4, 3), np.nan))
     views: dict[str, list[str]] = field(default_factory=dict)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import cv2
 import numpy as np
 
-from mocap.fusion import consensus, selection
+from mocap.fusion import consensus, hull, selection
 from mocap.fusion.hull import Trunk
 from mocap.model.body import Body
 from mocap.model.geometry import cross
@@ -200,6 +201,82 @@ def head_above_hull(rig: Rig, records: Mapping[str, ViewRecord], cams: Sequence[
     if r[0][2] <= top_z + gap or lost_below(rig, records, cams, r[0], drop) < lost_views:
         return None
     return r
+
+
+def _region_near(cells: np.ndarray, centre: tuple[int, int], within: int = 3):
+    """The 8-connected region of ``cells`` (n, n) bool that holds ``centre`` (row,
+    column), else the largest one with a cell within ``within`` cells of it: (n, n)
+    bool, or None."""
+    count, labels = cv2.connectedComponents(cells.view(np.uint8), connectivity=8)
+    r, c = centre
+    near = labels[max(0, r - within): r + within + 1, max(0, c - within): c + within + 1]
+    near = near[near > 0]
+    if count <= 1 or len(near) == 0:
+        return None
+    k = labels[r, c] if labels[r, c] > 0 else np.bincount(near).argmax()
+    return labels == k
+
+
+def head_section(rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray],
+                 top: np.ndarray, below: float = 0.1, half: float = 0.2, cell: float = 0.015,
+                 misses: int = 0) -> float:
+    """Square metres: the hull's cross-section ``below`` metres under a head top
+    ``top`` (3,), the region of it under the top (:func:`_region_near`), 0 where there
+    is none. A head there is as wide as a head (at 10 cm a section of 230-950 cm^2
+    on the tuning varieties' dances, 236 at the least where the head was found within
+    6 cm); a raised hand or forearm taken for it is a wrist's width, or the point
+    lies above the hull altogether (0-162 cm^2 where the head was 15 cm or more
+    off). ``misses``: silhouettes that may rule a point out and it still counts."""
+    n = int(np.ceil(2 * half / cell)) | 1
+    grid = hull.SliceGrid((float(top[0]), float(top[1])), n, cell, (float(top[2]) - below,))
+    inside = hull.hull_misses(rig, names, masks, grid)[0] <= misses
+    region = _region_near(inside, ((n - 1) // 2, (n - 1) // 2))
+    return 0.0 if region is None else float(region.sum()) * cell * cell
+
+
+def wide_head(rig: Rig, names: Sequence[str], masks: Sequence[np.ndarray],
+              expected: np.ndarray, radius: float, least: float, near: np.ndarray | None = None,
+              below: float = 0.1, misses: int = 0, cell: float = 0.02, step: float = 0.03,
+              span: tuple[float, float] = (0.35, 0.25)) -> np.ndarray | None:
+    """The head top found in the hull around ``expected`` (3,), the head top the
+    trunk expects. In the hull's slices from ``span[0]`` below to ``span[1]`` above it,
+    each region of at least ``least`` square metres whose centre lies within
+    ``radius`` of ``expected`` (x, y) (a head's section; a hand or forearm raised
+    beside or over the head is narrower) is followed up through the slices above
+    while they hold hull points over it, at most ``below`` and a step; its top is half
+    a step over the last such slice, at the centre of its points there. Of those tops,
+    the one nearest ``near`` (the engine: the head it rejected; default ``expected``):
+    both arms raised together over the head make a wide region too, above the head.
+    (3,) or None where no slice holds such a region (the hull lost the head)."""
+    n = int(np.ceil(2 * (radius + 0.1) / cell)) | 1
+    zs = tuple(float(expected[2]) + np.arange(-span[0], span[1] + 1e-9, step))
+    grid = hull.SliceGrid((float(expected[0]), float(expected[1])), n, cell, zs)
+    slices = hull.hull_misses(rig, names, masks, grid) <= misses
+    off = (n - 1) / 2.0
+    grow = np.ones((3, 3), np.uint8)
+    tops = []
+    for k in range(len(zs)):
+        count, labels, stats, centres = cv2.connectedComponentsWithStats(
+            slices[k].view(np.uint8), connectivity=8)
+        for r in range(1, count):
+            if (stats[r, cv2.CC_STAT_AREA] * cell * cell < least
+                    or np.hypot(*(centres[r] - off)) * cell > radius):
+                continue
+            top, last = labels == r, k
+            over = cv2.dilate(top.view(np.uint8), grow) > 0
+            for j in range(k + 1, min(len(zs), k + 2 + int(round(below / step)))):
+                held = slices[j] & over
+                if not held.any():
+                    break
+                top, last = held, j
+                over = cv2.dilate(held.view(np.uint8), grow) > 0
+            ys, xs = np.nonzero(top)
+            xy = grid.to_world(np.stack([xs, ys], axis=1)).mean(axis=0)
+            tops.append(np.array([xy[0], xy[1], zs[last] + step / 2]))
+    if not tops:
+        return None
+    ref = np.asarray(expected if near is None or not np.all(np.isfinite(near)) else near)
+    return min(tops, key=lambda p: float(np.linalg.norm(p - ref)))
 
 
 def trunk_to_head(base: np.ndarray, head: np.ndarray, body: Body
