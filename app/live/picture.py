@@ -19,7 +19,7 @@ both, the cores go to the engine and the physics, and the picture is what gives.
 With ``niceness`` (``kickcap demo``: 19, the least priority) the child asks the
 operating system for less of the CPU: it draws in whatever time the loop and the
 engine leave, so on a machine with no time to spare it does not take the engine's
-share and then give way (measured in README.md, "Where the work runs").
+share and then give way (measured: docs/design.md, "Where the work runs").
 """
 
 from __future__ import annotations
