@@ -14,16 +14,24 @@ from mocap.model import Body
 from physics.world import World
 
 
-def test_the_picture_process_draws_what_the_loop_would(tmp_path):
+def world_states(frames: int, ball=None) -> list:
+    """The world's state after each of ``frames`` frames with no avatar; ``ball``:
+    (position, velocity) of a ball placed first."""
     world = World(body=Body.default())
     try:
-        world.place_ball((0.0, 2.0, 0.5), velocity=(0.0, 12.0, 3.0))
+        if ball is not None:
+            world.place_ball(ball[0], velocity=ball[1])
         states = []
-        for _ in range(3):
+        for _ in range(frames):
             world.step_frame(None)
             states.append(world.state())
     finally:
         world.close()
+    return states
+
+
+def test_the_picture_process_draws_what_the_loop_would(tmp_path):
+    states = world_states(3, ball=((0.0, 2.0, 0.5), (0.0, 12.0, 3.0)))
     views = {"h0": np.full((480, 640, 3), 90, np.uint8), "h1": None}
     tiles = strip_tiles(views, {}, 320, status={"h1": "unplugged"})
     lines = ["t 0.0 s", "goals 0 / shots 1"]
@@ -51,14 +59,7 @@ def test_the_picture_process_draws_what_the_loop_would(tmp_path):
 def test_a_picture_that_gives_way_keeps_the_video_in_time(tmp_path):
     """give_way: frames handed over while the child still draws are not drawn; the
     video shows the picture before in their place, so it has one frame a submit."""
-    world = World(body=Body.default())
-    try:
-        states = []
-        for _ in range(20):
-            world.step_frame(None)
-            states.append(world.state())
-    finally:
-        world.close()
+    states = world_states(20)
     views = {"h0": np.full((480, 640, 3), 90, np.uint8)}
     tiles = strip_tiles(views, {}, 320)
     video = tmp_path / "v.mp4"
